@@ -1,0 +1,30 @@
+# Every set-up step lives here: a fresh clone needs only Python 3.11 and make.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: install demo test lint bench clean
+
+install: $(STAMP)
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[all]'
+	touch $(STAMP)
+
+demo: install
+	$(BIN)/evobt evaluate "f( task_done? s( localise up f( have_block? s( tuck move_pick0 ) ) down pick move_place place ) )" --faults stoch3 --episodes 1000
+
+lint: install
+	$(BIN)/ruff check src tests
+
+test: install lint
+	$(BIN)/python -m pytest -q
+
+bench: install
+	$(BIN)/evobt bench
+
+clean:
+	rm -rf $(VENV) build src/*.egg-info

@@ -1,0 +1,10 @@
+"""evobt: learn behavior trees with genetic programming in unpredictable environments.
+
+The paper's pick-and-place task is built in; :func:`evaluate` scores a tree on it.
+"""
+
+__version__ = "0.1.0"
+
+from evobt.evaluate import Evaluation, evaluate, evaluate_many  # noqa: E402
+
+__all__ = ["Evaluation", "__version__", "evaluate", "evaluate_many"]

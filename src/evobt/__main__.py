@@ -1,0 +1,5 @@
+import sys
+
+from evobt.cli import main
+
+sys.exit(main())

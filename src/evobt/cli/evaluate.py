@@ -1,0 +1,104 @@
+"""``evobt evaluate``: score trees on the pick-and-place task."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from evobt.errors import EvobtError, TreeError
+from evobt.evaluate import evaluate_many, get_evaluator
+from evobt.evaluate.api import Evaluation
+from evobt.genome import read_tree, rule_violations
+from evobt.genome.tokens import Tree
+from evobt.tasks.pickplace.behaviors import VOCABULARY
+from evobt.tasks.pickplace.pools import pool
+from evobt.cli.options import add_seed_option, add_task_options, whole_number
+
+MAX_INPUT_BYTES = 64 * 1024 * 1024
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser("evaluate", help="score trees", description=__doc__)
+    parser.add_argument("tree", nargs="?", help="a tree, in text or JSON form")
+    parser.add_argument("--input", type=Path, help="a file with one tree per line")
+    add_task_options(parser)
+    parser.add_argument("--episodes", type=whole_number(1, 10_000_000), default=20, help="episodes (default 20)")
+    add_seed_option(parser)
+    parser.add_argument("--engine", default="auto", help="evaluator: auto, reference, fast, ... (default auto)")
+    parser.add_argument("--check", action="store_true", help="also enforce the structural rules of learning")
+    parser.add_argument("--pool", help="with --check: the pool every leaf must belong to")
+    parser.add_argument("--json", action="store_true", help="one JSON object per tree")
+    parser.set_defaults(run=run)
+
+
+def _read_input(path: Path) -> list[tuple[str, str]]:
+    """(where, text) of each non-blank line; '#' starts a comment line."""
+    try:
+        if path.stat().st_size > MAX_INPUT_BYTES:
+            raise EvobtError(f"{path}: larger than {MAX_INPUT_BYTES // 2**20} MiB")
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise EvobtError(f"{path}: not UTF-8 text") from None
+    except OSError as exc:
+        raise EvobtError(f"cannot read {path}: {exc.strerror or exc}") from None
+    lines = []
+    for number, line in enumerate(text.splitlines(), start=1):
+        if line.strip() and not line.lstrip().startswith("#"):
+            lines.append((f"{path}:{number}: ", line))
+    if not lines:
+        raise EvobtError(f"{path}: no trees in the file")
+    return lines
+
+
+def _parse(sources: list[tuple[str, str]], args: argparse.Namespace) -> list[Tree]:
+    leaves = pool(args.pool).leaves if args.pool else None
+    trees = []
+    for where, text in sources:
+        try:
+            tree = read_tree(text, VOCABULARY)
+        except TreeError as exc:
+            raise TreeError(f"{where}{exc}") from None
+        if args.check:
+            problems = rule_violations(tree, VOCABULARY, leaves)
+            if problems:
+                raise TreeError(f"{where}{problems[0]}")
+        trees.append(tree)
+    return trees
+
+
+def _print_table(results: list[Evaluation]) -> None:
+    print(f"{'fitness_mean':>14} {'fitness_std':>12} {'completed':>9} {'episodes':>8} {'length':>6}  tree")
+    for result in results:
+        s = result.summary()
+        print(
+            f"{s['fitness_mean']:14.3f} {s['fitness_std']:12.3f} {s['completed_fraction']:9.3f} "
+            f"{s['episodes']:8d} {s['length']:6d}  {s['tree']}"
+        )
+
+
+def run(args: argparse.Namespace) -> int:
+    if (args.tree is None) == (args.input is None):
+        raise EvobtError("give either a TREE or --input FILE")
+    if args.pool and not args.check:
+        raise EvobtError("--pool goes with --check")
+    sources = _read_input(args.input) if args.input else [("", args.tree)]
+    trees = _parse(sources, args)
+    evaluator = get_evaluator(args.engine)
+    results = evaluate_many(
+        trees,
+        scenario=args.scenario,
+        faults=args.faults,
+        delta=args.delta,
+        episodes=args.episodes,
+        seed=args.seed,
+        engine=evaluator,
+    )
+    if args.json:
+        for result in results:
+            print(json.dumps(result.summary()))
+    else:
+        _print_table(results)
+    sys.stdout.flush()
+    return 0

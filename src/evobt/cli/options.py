@@ -1,0 +1,45 @@
+"""Argument types shared by the sub-commands: each bad value is a one-line error."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from evobt.rng import MAX_SEED
+from evobt.tasks.pickplace.faults import FAULT_LEVELS
+
+
+def whole_number(low: int, high: int | None = None):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+        if value < low or (high is not None and value > high):
+            bound = f"from {low} to {high}" if high is not None else f"at least {low}"
+            raise argparse.ArgumentTypeError(f"{value} is out of range ({bound})")
+        return value
+
+    return parse
+
+
+def non_negative_number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number >= 0")
+    return value
+
+
+def add_task_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--scenario", type=int, choices=(1, 2, 3), default=1, help="task scenario (default 1)")
+    parser.add_argument(
+        "--faults", choices=tuple(FAULT_LEVELS), default="deterministic", help="fault level (default deterministic)"
+    )
+    parser.add_argument("--delta", type=non_negative_number, default=0.0, help="weight of the failure sum")
+
+
+def add_seed_option(parser: argparse.ArgumentParser, default: int = 0) -> None:
+    parser.add_argument("--seed", type=whole_number(0, MAX_SEED), default=default, help=f"seed (default {default})")

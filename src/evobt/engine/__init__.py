@@ -1,0 +1,19 @@
+"""The tick engine: reactive control nodes, leaves, the episode loop."""
+
+from evobt.engine.build import build_tree
+from evobt.engine.episode import EpisodeLimits, run_episode
+from evobt.engine.nodes import Behavior, ControlNode, Fallback, Leaf, Node, Sequence
+from evobt.engine.status import Status
+
+__all__ = [
+    "Behavior",
+    "ControlNode",
+    "EpisodeLimits",
+    "Fallback",
+    "Leaf",
+    "Node",
+    "Sequence",
+    "Status",
+    "build_tree",
+    "run_episode",
+]

@@ -1,0 +1,120 @@
+"""``evobt.evaluate``: a tree's fitness over episodes, as a user asks for it."""
+
+from __future__ import annotations
+
+import math
+import statistics
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+
+from evobt.errors import EvobtError
+from evobt.evaluate.evaluators import Evaluator, get_evaluator
+from evobt.genome.forms import read_tree, tree_to_text
+from evobt.genome.rules import check_well_formed
+from evobt.genome.tokens import Tree, tree_length
+from evobt.rng import MAX_SEED
+from evobt.tasks.pickplace.behaviors import VOCABULARY
+from evobt.tasks.pickplace.faults import FaultLevel
+from evobt.tasks.pickplace.settings import PickPlaceSettings
+
+MAX_EPISODES = 10_000_000
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Per-episode results of one tree and their summary."""
+
+    tree: Tree
+    fitness: list[float] = field(repr=False)
+    completed: list[bool] = field(repr=False)
+
+    @property
+    def episodes(self) -> int:
+        return len(self.fitness)
+
+    @property
+    def length(self) -> int:
+        return tree_length(self.tree)
+
+    @property
+    def fitness_mean(self) -> float:
+        return math.fsum(self.fitness) / len(self.fitness)
+
+    @property
+    def fitness_std(self) -> float:
+        """Population standard deviation over the episodes."""
+        return statistics.pstdev(self.fitness) if len(self.fitness) > 1 else 0.0
+
+    @property
+    def completed_fraction(self) -> float:
+        return sum(self.completed) / len(self.completed)
+
+    def summary(self) -> dict[str, object]:
+        return {
+            "tree": tree_to_text(self.tree),
+            "fitness_mean": self.fitness_mean,
+            "fitness_std": self.fitness_std,
+            "completed_fraction": self.completed_fraction,
+            "episodes": self.episodes,
+            "length": self.length,
+        }
+
+
+def _as_tree(tree: str | Sequence[str]) -> Tree:
+    if isinstance(tree, str):
+        return read_tree(tree, VOCABULARY)
+    tokens = tuple(tree)
+    check_well_formed(tokens, VOCABULARY)
+    return tokens
+
+
+def check_run_numbers(episodes: int, seed: int) -> None:
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or not 1 <= episodes <= MAX_EPISODES:
+        raise EvobtError(f"episodes must be a whole number from 1 to {MAX_EPISODES}, not {episodes!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        raise EvobtError(f"seed must be a whole number from 0 to 2**63-1, not {seed!r}")
+
+
+def evaluate_many(
+    trees: Iterable[str | Sequence[str]],
+    *,
+    scenario: int = 1,
+    faults: str | FaultLevel = "deterministic",
+    delta: float = 0.0,
+    episodes: int = 20,
+    seed: int = 0,
+    engine: str | Evaluator = "auto",
+) -> list[Evaluation]:
+    """Score each tree on episodes ``0 .. episodes-1`` of ``seed``."""
+    settings = PickPlaceSettings.of(scenario, faults, delta)
+    check_run_numbers(episodes, seed)
+    evaluator = get_evaluator(engine) if isinstance(engine, str) else engine
+    indices = range(episodes)
+    results = []
+    for tree in trees:
+        tokens = _as_tree(tree)
+        fitness, completed = evaluator.score(tokens, settings, seed, indices)
+        results.append(Evaluation(tokens, list(fitness), list(completed)))
+    return results
+
+
+def evaluate(
+    tree: str | Sequence[str],
+    *,
+    scenario: int = 1,
+    faults: str | FaultLevel = "deterministic",
+    delta: float = 0.0,
+    episodes: int = 20,
+    seed: int = 0,
+    engine: str | Evaluator = "auto",
+) -> Evaluation:
+    """Score one tree (text form, JSON form or token list) on the pick-and-place task.
+
+    >>> evaluate("f( task_done? s( localise up f( have_block? s( tuck move_pick0 ) ) "
+    ...          "down pick move_place place ) )").completed_fraction
+    1.0
+    """
+    (result,) = evaluate_many(
+        [tree], scenario=scenario, faults=faults, delta=delta, episodes=episodes, seed=seed, engine=engine
+    )
+    return result

@@ -1,0 +1,48 @@
+"""Loading the node pools data file."""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from functools import cache
+from importlib import resources
+
+from evobt.errors import EvobtError
+from evobt.genome.tokens import Vocabulary
+
+
+@dataclass(frozen=True)
+class Pool:
+    """The leaves a learning run may use, with a line that says what it is for."""
+
+    name: str
+    description: str
+    vocabulary: Vocabulary
+
+    @property
+    def leaves(self) -> tuple[str, ...]:
+        return self.vocabulary.leaves
+
+
+@cache
+def pools() -> dict[str, Pool]:
+    text = resources.files("evobt.tasks.pickplace").joinpath("pools.toml").read_text(encoding="utf-8")
+    table = tomllib.loads(text)
+    return {
+        name: Pool(name, entry["description"], Vocabulary(tuple(entry["conditions"]), tuple(entry["actions"])))
+        for name, entry in table.items()
+    }
+
+
+def pool(name: str) -> Pool:
+    try:
+        return pools()[name]
+    except KeyError:
+        raise EvobtError(f"unknown pool {name!r}; known pools: {', '.join(pools())}") from None
+
+
+def default_pool_name(scenario: int, faults: str) -> str:
+    """The pool a run uses when none is named: the scenario's, with safe moves for safety."""
+    if scenario == 1 and faults == "safety":
+        return "scenario1-safety"
+    return f"scenario{scenario}"
