@@ -11,7 +11,7 @@ from typing import NoReturn
 from evobt import __version__
 from evobt.errors import EvobtError
 
-COMMAND_MODULES = ("evaluate",)
+COMMAND_MODULES = ("evaluate", "learn")
 
 
 class OneLineParser(argparse.ArgumentParser):

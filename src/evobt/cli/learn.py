@@ -1,0 +1,54 @@
+"""``evobt learn``: evolve a behavior tree and write a run folder."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from evobt.cli.options import non_negative_number, whole_number
+from evobt.errors import EvobtError
+from evobt.gp.config import PRESETS, load_config_file, make_config
+from evobt.learn import learn, resume
+from evobt.rng import MAX_SEED
+from evobt.tasks.pickplace.faults import FAULT_LEVELS
+
+# Flags that map one to one onto configuration keys.
+CONFIG_FLAGS = ("scenario", "faults", "pool", "delta", "generations", "population", "episode_budget", "seed", "preset")
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser("learn", help="learn a tree with genetic programming", description=__doc__)
+    parser.add_argument("--scenario", type=int, choices=(1, 2, 3), help="task scenario (default 1)")
+    parser.add_argument("--faults", choices=tuple(FAULT_LEVELS), help="fault level (default stoch3)")
+    parser.add_argument("--pool", help="node pool (default: the scenario's)")
+    parser.add_argument("--delta", type=non_negative_number, help="weight of the failure sum (default 0)")
+    parser.add_argument("--generations", type=whole_number(1), help="generations (default 8000)")
+    parser.add_argument("--population", type=whole_number(4, 100_000), help="population size (default 30)")
+    parser.add_argument("--episode-budget", type=whole_number(1), help="stop after this many episodes")
+    parser.add_argument("--seed", type=whole_number(0, MAX_SEED), help="seed (default 0)")
+    parser.add_argument("--preset", choices=tuple(PRESETS), help="parameter preset (default paper)")
+    parser.add_argument("--config", type=Path, help="a TOML configuration (flags override it)")
+    parser.add_argument("--out", type=Path, help="run folder (default runs/scenarioS-FAULTS-seedN)")
+    parser.add_argument("--resume", type=Path, metavar="DIR", help="continue the run in DIR")
+    parser.add_argument("--engine", default="auto", help="evaluator (default auto)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    given = {name: getattr(args, name) for name in CONFIG_FLAGS if getattr(args, name) is not None}
+    if args.resume is not None:
+        if given or args.config or args.out:
+            raise EvobtError("--resume continues a run as configured; give no other run options")
+        result = resume(args.resume, engine=args.engine, quiet=args.quiet)
+    else:
+        values = load_config_file(args.config) if args.config else {}
+        values.update(given)
+        config = make_config(values)
+        result = learn(config, args.out, engine=args.engine, quiet=args.quiet)
+    if not args.quiet:
+        print(f"best fitness {result.best_fitness:.3f}: {result.best_text}")
+        print(f"run folder: {result.folder}")
+    sys.stdout.flush()
+    return 0

@@ -1,0 +1,70 @@
+"""The fitness cache: every genome's evaluations so far, and the re-evaluation rule.
+
+A genome is scored once on first sight. In stochastic settings a cached genome is
+scored again with probability 1/n² after n evaluations (the paper's rule), and its
+fitness is the mean of all its evaluations. The n-th evaluation of a genome is episode
+n of the run's seed, so it is the same whatever else was evaluated.
+
+Requests are collected first and scored together in one batch (see :meth:`request` and
+:meth:`resolve`), which keeps the compiled evaluator busy and the results identical to
+scoring them one by one.
+"""
+
+from __future__ import annotations
+
+import random
+from collections.abc import Callable, Sequence
+
+from evobt.genome.tokens import Tree
+
+BatchScorer = Callable[[Sequence[Tree], Sequence[int]], tuple[Sequence[float], Sequence[bool]]]
+
+
+class FitnessCache:
+    """Sums and counts of evaluations per genome, plus the pending batch."""
+
+    def __init__(self, scorer: BatchScorer, reevaluate: bool) -> None:
+        self.scorer = scorer
+        self.reevaluate = reevaluate
+        self.sums: dict[Tree, float] = {}
+        self.counts: dict[Tree, int] = {}
+        self.episodes = 0
+        self.journal: list[tuple[Tree, int, float]] = []
+        self._pending: list[tuple[Tree, int]] = []
+
+    def request(self, genome: Tree, rng: random.Random) -> None:
+        """Schedule an evaluation if the genome is new, or if the 1/n² draw says so."""
+        count = self.counts.get(genome, 0)
+        if count and not (self.reevaluate and rng.random() < 1.0 / (count * count)):
+            return
+        self.counts[genome] = count + 1
+        self.sums.setdefault(genome, 0.0)
+        self._pending.append((genome, count))
+
+    def resolve(self) -> None:
+        """Score every pending evaluation in one batch."""
+        if not self._pending:
+            return
+        genomes = [genome for genome, _ in self._pending]
+        indices = [episode for _, episode in self._pending]
+        fitness, _completed = self.scorer(genomes, indices)
+        sums = self.sums
+        for genome, episode, value in zip(genomes, indices, fitness, strict=True):
+            sums[genome] += value
+            self.journal.append((genome, episode, value))
+        self.episodes += len(genomes)
+        self._pending.clear()
+
+    def fitness(self, genome: Tree) -> float:
+        return self.sums[genome] / self.counts[genome]
+
+    def evaluations(self, genome: Tree) -> int:
+        return self.counts.get(genome, 0)
+
+    def restore(self, entries: Sequence[tuple[Tree, int, float]]) -> None:
+        """Rebuild from a journal of (genome, episode, fitness), in order."""
+        for genome, episode, value in entries:
+            self.counts[genome] = max(self.counts.get(genome, 0), episode + 1)
+            self.sums[genome] = self.sums.get(genome, 0.0) + value
+            self.journal.append((genome, episode, value))
+        self.episodes += len(entries)

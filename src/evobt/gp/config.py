@@ -1,0 +1,189 @@
+"""The configuration of a learning run: task, GP parameters, budget, seed.
+
+Defaults are the paper's Table I. The preset ``authors-code`` switches to the variant of
+the authors' main script (4 offspring per mutation parent; mutation 50 % add, 20 %
+delete, 30 % change). A configuration is plain data: it is written to ``config.toml``
+in the run folder and can be read back with ``--config``.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
+from typing import Any
+
+from evobt.errors import EvobtError
+from evobt.rng import MAX_SEED
+from evobt.tasks.pickplace.faults import FAULT_LEVELS
+from evobt.tasks.pickplace.pools import default_pool_name, pools
+
+PRESETS: dict[str, dict[str, Any]] = {
+    "paper": {},
+    "authors-code": {"mutation_offspring": 4, "p_add": 0.5, "p_delete": 0.2, "p_change": 0.3},
+}
+
+
+@dataclass(frozen=True)
+class LearnConfig:
+    """Everything that decides a learning run's result (wall time aside)."""
+
+    scenario: int = 1
+    faults: str = "stoch3"
+    pool: str = ""
+    delta: float = 0.0
+    seed: int = 0
+    generations: int = 8000
+    episode_budget: int = 0
+    population: int = 30
+    initial_length: int = 4
+    crossover_fraction: float = 0.4
+    mutation_fraction: float = 0.6
+    crossover_rounds: int = 2
+    mutation_offspring: int = 2
+    p_change: float = 0.3
+    p_add: float = 0.4
+    p_delete: float = 0.3
+    control_probability: float = 0.5
+    condition_probability: float = 0.3
+    elite_fraction: float = 0.1
+    reevaluate: bool = True
+    final_episodes: int = 1000
+    preset: str = "paper"
+
+    def __post_init__(self) -> None:
+        _check(self)
+        if not self.pool:
+            object.__setattr__(self, "pool", default_pool_name(self.scenario, self.faults))
+
+    @property
+    def reevaluates(self) -> bool:
+        """Re-evaluation applies only where actions can fail (the paper's stochastic runs)."""
+        level = FAULT_LEVELS[self.faults]
+        noisy = any((level.locfail, level.pickfail, level.placefail, level.drop, level.lost))
+        return self.reevaluate and noisy
+
+    @property
+    def crossover_parents(self) -> int:
+        """An even number of crossover parents (pairs)."""
+        return int(round(self.crossover_fraction * self.population)) // 2 * 2
+
+    @property
+    def mutation_parents(self) -> int:
+        return int(round(self.mutation_fraction * self.population))
+
+    @property
+    def n_elites(self) -> int:
+        return int(round(self.elite_fraction * self.population))
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+_INT_FIELDS = {f.name for f in fields(LearnConfig) if f.type in ("int", int)}
+_FLOAT_FIELDS = {f.name for f in fields(LearnConfig) if f.type in ("float", float)}
+_PROBABILITIES = (
+    "crossover_fraction",
+    "mutation_fraction",
+    "p_change",
+    "p_add",
+    "p_delete",
+    "control_probability",
+    "condition_probability",
+    "elite_fraction",
+)
+
+
+def _check(config: LearnConfig) -> None:
+    for name in _INT_FIELDS:
+        value = getattr(config, name)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise EvobtError(f"{name} must be a whole number, not {value!r}")
+    for name in _FLOAT_FIELDS:
+        value = getattr(config, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise EvobtError(f"{name} must be a finite number, not {value!r}")
+        object.__setattr__(config, name, float(value))
+    for name in ("reevaluate",):
+        if not isinstance(getattr(config, name), bool):
+            raise EvobtError(f"{name} must be true or false")
+    for name in ("faults", "pool", "preset"):
+        if not isinstance(getattr(config, name), str):
+            raise EvobtError(f"{name} must be a string")
+    if config.scenario not in (1, 2, 3):
+        raise EvobtError(f"scenario must be 1, 2 or 3, not {config.scenario}")
+    if config.faults not in FAULT_LEVELS:
+        raise EvobtError(f"unknown fault level {config.faults!r}; known levels: {', '.join(FAULT_LEVELS)}")
+    if config.pool and config.pool not in pools():
+        raise EvobtError(f"unknown pool {config.pool!r}; known pools: {', '.join(pools())}")
+    if config.preset not in PRESETS:
+        raise EvobtError(f"unknown preset {config.preset!r}; known presets: {', '.join(PRESETS)}")
+    if config.delta < 0:
+        raise EvobtError(f"delta must not be negative, not {config.delta}")
+    if not 0 <= config.seed <= MAX_SEED:
+        raise EvobtError(f"seed must be from 0 to 2**63-1, not {config.seed}")
+    if config.population < 4:
+        raise EvobtError(f"population must be at least 4, not {config.population}")
+    if config.population > 100_000:
+        raise EvobtError(f"population must be at most 100000, not {config.population}")
+    if config.generations < 1:
+        raise EvobtError(f"generations must be at least 1, not {config.generations}")
+    if config.episode_budget < 0:
+        raise EvobtError("episode_budget must be 0 (no budget) or positive")
+    if not 1 <= config.initial_length <= 1000:
+        raise EvobtError(f"initial_length must be from 1 to 1000, not {config.initial_length}")
+    if not 1 <= config.crossover_rounds <= 100 or not 1 <= config.mutation_offspring <= 100:
+        raise EvobtError("crossover_rounds and mutation_offspring must be from 1 to 100")
+    if not 1 <= config.final_episodes <= 10_000_000:
+        raise EvobtError("final_episodes must be from 1 to 10000000")
+    for name in _PROBABILITIES:
+        value = getattr(config, name)
+        if not 0.0 <= value <= 1.0:
+            raise EvobtError(f"{name}={value} is outside [0, 1]")
+    total = config.crossover_fraction + config.mutation_fraction
+    if total > 1.0 + 1e-9 or total <= 0.0:
+        raise EvobtError(f"crossover_fraction + mutation_fraction = {total:g}; it must be in (0, 1]")
+    weights = config.p_change + config.p_add + config.p_delete
+    if abs(weights - 1.0) > 1e-9:
+        raise EvobtError(f"p_change + p_add + p_delete = {weights:g}; it must be 1")
+    if config.crossover_parents < 2 and config.mutation_parents < 1:
+        raise EvobtError("the population is too small for any crossover or mutation parent")
+
+
+def _suggest(key: str) -> str:
+    near = difflib.get_close_matches(key, [f.name for f in fields(LearnConfig)], n=1)
+    return f"; did you mean {near[0]!r}?" if near else ""
+
+
+def make_config(values: dict[str, Any]) -> LearnConfig:
+    """A configuration from plain values: the preset first, then the values over it."""
+    known = {f.name for f in fields(LearnConfig)}
+    for key in values:
+        if key not in known:
+            raise EvobtError(f"unknown configuration key {key!r}{_suggest(key)}")
+    preset = values.get("preset", "paper")
+    if not isinstance(preset, str) or preset not in PRESETS:
+        raise EvobtError(f"unknown preset {preset!r}; known presets: {', '.join(PRESETS)}")
+    merged = {**PRESETS[preset], **values}
+    return LearnConfig(**merged)
+
+
+def load_config_file(path: Path) -> dict[str, Any]:
+    """The values of a TOML configuration file (a flat table, as ``config.toml`` is)."""
+    try:
+        with path.open("rb") as handle:
+            data = tomllib.load(handle)
+    except OSError as exc:
+        raise EvobtError(f"cannot read {path}: {exc.strerror or exc}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise EvobtError(f"{path}: not valid TOML: {exc}") from None
+    for key, value in data.items():
+        if isinstance(value, dict):
+            raise EvobtError(f"{path}: unexpected table [{key}]; the configuration is one flat table")
+    return data
+
+
+def with_overrides(config: LearnConfig, **changes: Any) -> LearnConfig:
+    return replace(config, **changes)

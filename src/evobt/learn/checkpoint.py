@@ -1,0 +1,169 @@
+"""Checkpoints of a learning run: a small checksummed snapshot plus two append-only logs.
+
+The snapshot (generation, population, fitness, random state, counters) is rewritten
+atomically; the fitness journal (every evaluation ever made) and ``log.csv`` only grow,
+and the snapshot records how many bytes of each belong to it, with a SHA-256 of the
+journal prefix. Resuming truncates both logs to those lengths, so whatever was written
+after the snapshot is dropped and the run continues bit for bit. Two snapshots are
+kept: if the newest is corrupt or truncated, the one before it is used.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import random
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from evobt.errors import EvobtError
+from evobt.genome.forms import tree_to_text
+from evobt.genome.tokens import Tree
+from evobt.learn.files import atomic_write_bytes
+
+FORMAT = "evobt-checkpoint-1"
+CURRENT = "checkpoint.json"
+PREVIOUS = "checkpoint.prev.json"
+JOURNAL = "journal.tsv"
+
+
+@dataclass
+class Snapshot:
+    generation: int
+    population: list[Tree]
+    fitness: list[float]
+    rng_state: Any
+    episodes: int
+    journal_bytes: int
+    journal_sha256: str
+    log_bytes: int
+    wall_s: float
+    config: dict[str, Any]
+
+    def to_json(self) -> bytes:
+        body = {
+            "format": FORMAT,
+            "generation": self.generation,
+            "population": [list(tree) for tree in self.population],
+            "fitness": self.fitness,
+            "rng_state": [self.rng_state[0], list(self.rng_state[1]), self.rng_state[2]],
+            "episodes": self.episodes,
+            "journal_bytes": self.journal_bytes,
+            "journal_sha256": self.journal_sha256,
+            "log_bytes": self.log_bytes,
+            "wall_s": self.wall_s,
+            "config": self.config,
+        }
+        text = json.dumps(body, sort_keys=True)
+        checksum = hashlib.sha256(text.encode()).hexdigest()
+        return json.dumps({"sha256": checksum, "body": body}, sort_keys=True).encode()
+
+    @classmethod
+    def from_json(cls, data: bytes) -> Snapshot:
+        """Parse and verify; raise ValueError on any damage."""
+        outer = json.loads(data)
+        body = outer["body"]
+        text = json.dumps(body, sort_keys=True)
+        if hashlib.sha256(text.encode()).hexdigest() != outer["sha256"]:
+            raise ValueError("checksum mismatch")
+        if body["format"] != FORMAT:
+            raise ValueError(f"unknown format {body['format']!r}")
+        version, internal, gauss = body["rng_state"]
+        state = (version, tuple(internal), gauss)
+        random.Random().setstate(state)
+        return cls(
+            generation=int(body["generation"]),
+            population=[tuple(tree) for tree in body["population"]],
+            fitness=[float(value) for value in body["fitness"]],
+            rng_state=state,
+            episodes=int(body["episodes"]),
+            journal_bytes=int(body["journal_bytes"]),
+            journal_sha256=str(body["journal_sha256"]),
+            log_bytes=int(body["log_bytes"]),
+            wall_s=float(body["wall_s"]),
+            config=dict(body["config"]),
+        )
+
+
+class Journal:
+    """The append-only record of evaluations: ``episode<TAB>fitness<TAB>tree``."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.digest = hashlib.sha256()
+        self.size = 0
+        self._buffer: list[str] = []
+
+    def add(self, entries: list[tuple[Tree, int, float]]) -> None:
+        self._buffer.extend(f"{episode}\t{value!r}\t{tree_to_text(tree)}\n" for tree, episode, value in entries)
+
+    def flush(self) -> None:
+        if not self._buffer:
+            return
+        data = "".join(self._buffer).encode()
+        try:
+            with open(self.path, "ab") as handle:
+                handle.write(data)
+        except OSError as exc:
+            raise EvobtError(f"cannot write {self.path}: {exc.strerror or exc}") from None
+        self.digest.update(data)
+        self.size += len(data)
+        self._buffer.clear()
+
+    def load(self, size: int, sha256: str) -> list[tuple[Tree, int, float]]:
+        """Entries of the first ``size`` bytes, checked against ``sha256``; the rest is cut off."""
+        with open(self.path, "rb") as handle:
+            data = handle.read(size)
+        if len(data) != size or hashlib.sha256(data).hexdigest() != sha256:
+            raise ValueError("the fitness journal does not match the checkpoint")
+        with open(self.path, "r+b") as handle:
+            handle.truncate(size)
+        self.digest = hashlib.sha256(data)
+        self.size = size
+        entries = []
+        for line in data.decode().splitlines():
+            episode, value, text = line.split("\t")
+            entries.append((tuple(text.split()), int(episode), float(value)))
+        return entries
+
+
+def _journal_matches(path: Path, snapshot: Snapshot) -> bool:
+    try:
+        with open(path, "rb") as handle:
+            data = handle.read(snapshot.journal_bytes)
+    except OSError:
+        return False
+    return len(data) == snapshot.journal_bytes and hashlib.sha256(data).hexdigest() == snapshot.journal_sha256
+
+
+def write_snapshot(folder: Path, snapshot: Snapshot) -> None:
+    current = folder / CURRENT
+    data = snapshot.to_json()
+    if current.exists():
+        try:
+            os.replace(current, folder / PREVIOUS)
+        except OSError as exc:
+            raise EvobtError(f"cannot write {folder / PREVIOUS}: {exc.strerror or exc}") from None
+    atomic_write_bytes(current, data)
+
+
+def read_snapshot(folder: Path) -> tuple[Snapshot, str]:
+    """The newest intact snapshot and the name of its file."""
+    problems = []
+    for name in (CURRENT, PREVIOUS):
+        path = folder / name
+        if not path.exists():
+            problems.append(f"{name} missing")
+            continue
+        try:
+            snapshot = Snapshot.from_json(path.read_bytes())
+        except (ValueError, KeyError, TypeError, IndexError, json.JSONDecodeError, UnicodeDecodeError) as exc:
+            problems.append(f"{name} damaged ({exc})")
+            continue
+        if not _journal_matches(folder / JOURNAL, snapshot):
+            problems.append(f"{name} does not match the fitness journal")
+            continue
+        return snapshot, name
+    raise EvobtError(f"{folder}: no usable checkpoint ({'; '.join(problems)})")

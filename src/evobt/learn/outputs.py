@@ -1,0 +1,85 @@
+"""The result files of a run folder: best.json, curve.png, tree.png, final.json."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from evobt.genome.forms import tree_to_text
+from evobt.genome.tokens import Tree
+from evobt.learn.files import atomic_write_text
+
+
+@dataclass(frozen=True)
+class CurvePoint:
+    episodes: int
+    best_fitness: float
+
+
+def wilson_interval(successes: int, trials: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """95 % Wilson score interval of a success rate."""
+    if trials == 0:
+        return (0.0, 1.0)
+    p = successes / trials
+    denominator = 1 + z * z / trials
+    centre = (p + z * z / (2 * trials)) / denominator
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denominator
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def write_best(path: Path, tree: Tree, fitness: float, generation: int, evaluations: int) -> None:
+    body = {
+        "tokens": list(tree),
+        "text": tree_to_text(tree),
+        "fitness": fitness,
+        "generation": generation,
+        "evaluations": evaluations,
+    }
+    atomic_write_text(path, json.dumps(body, indent=2) + "\n")
+
+
+def write_final(path: Path, tree: Tree, fitness: list[float], completed: list[bool], faults: str, seed: int) -> None:
+    successes = sum(completed)
+    low, high = wilson_interval(successes, len(completed))
+    body = {
+        "text": tree_to_text(tree),
+        "faults": faults,
+        "episodes": len(fitness),
+        "episode_seed": seed,
+        "fitness_mean": math.fsum(fitness) / len(fitness),
+        "success_rate": successes / len(completed),
+        "success_ci95": [low, high],
+    }
+    atomic_write_text(path, json.dumps(body, indent=2) + "\n")
+
+
+def write_curve(path: Path, points: list[CurvePoint], title: str) -> None:
+    """Best fitness against cumulative episodes, as in the paper's figures."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(figsize=(6, 4), dpi=100)
+    axes.plot([p.episodes for p in points], [p.best_fitness for p in points], color="tab:blue")
+    axes.set_xlabel("episodes")
+    axes.set_ylabel("best fitness")
+    axes.set_title(title)
+    low = min(p.best_fitness for p in points)
+    axes.set_ylim(bottom=max(low, -1000) - 10, top=max(p.best_fitness for p in points) + 10)
+    axes.grid(alpha=0.3)
+    figure.tight_layout()
+    temporary = path.with_name(f".{path.name}.tmp.png")
+    figure.savefig(temporary)
+    plt.close(figure)
+    temporary.replace(path)
+
+
+def write_tree_picture(path: Path, tree: Tree) -> None:
+    from evobt.export.picture import write_png
+
+    temporary = path.with_name(f".{path.name}.tmp.png")
+    write_png(tree, temporary)
+    temporary.replace(path)

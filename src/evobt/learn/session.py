@@ -1,0 +1,337 @@
+"""A learning run in its folder: start or resume, evolve, checkpoint, write results.
+
+Run folder layout::
+
+    config.toml      the full effective configuration (reusable with --config)
+    meta.json        seed, versions, start and end times, status
+    log.csv          one row per generation
+    best.json        the best tree of the last population
+    curve.png        best fitness against episodes
+    tree.png         a picture of the best tree
+    final.json       the best tree re-scored on fresh episodes, with a 95 % interval
+    checkpoint/      snapshot(s) and the fitness journal, for --resume
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import random
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+
+import tomli_w
+
+from evobt import __version__
+from evobt.errors import EvobtError
+from evobt.evaluate.evaluators import get_evaluator
+from evobt.gp.cache import FitnessCache
+from evobt.gp.config import LearnConfig, load_config_file, make_config
+from evobt.gp.loop import Evolution, EvolutionState, GenerationRecord
+from evobt.gp.scoring import make_scorer
+from evobt.learn import checkpoint
+from evobt.learn.files import atomic_write_text
+from evobt.learn.outputs import CurvePoint, write_best, write_curve, write_final, write_tree_picture
+from evobt.learn.progress import Progress
+from evobt.rng import mix64
+from evobt.tasks.pickplace.pools import pool
+from evobt.tasks.pickplace.settings import PickPlaceSettings
+
+LOG_HEADER = "generation,episodes,best_fitness,mean_fitness,best_length,wall_s\n"
+FINAL_SEED_SALT = 0x5EED_F1A1
+
+
+@dataclass
+class RunResult:
+    folder: Path
+    best_text: str
+    best_fitness: float
+    generations: int
+    episodes: int
+    finished: bool
+
+
+def final_episode_seed(seed: int) -> int:
+    """The seed of the fresh episodes that re-score the best tree (never used in learning)."""
+    return mix64(seed ^ FINAL_SEED_SALT) >> 1
+
+
+def _log_line(record: GenerationRecord) -> str:
+    return (
+        f"{record.generation},{record.episodes},{record.best_fitness!r},{record.mean_fitness!r},"
+        f"{record.best_length},{record.wall_s:.3f}\n"
+    )
+
+
+def _settings(config: LearnConfig) -> PickPlaceSettings:
+    return PickPlaceSettings.of(config.scenario, config.faults, config.delta)
+
+
+class RunFolder:
+    """Paths and writes of one run folder."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.checkpoints = path / "checkpoint"
+        self.log = path / "log.csv"
+        self.meta = path / "meta.json"
+        self.config = path / "config.toml"
+
+    def holds_run(self) -> bool:
+        return self.config.exists() or self.checkpoints.exists()
+
+    def create(self) -> None:
+        try:
+            self.checkpoints.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise EvobtError(f"cannot create {self.checkpoints}: {exc.strerror or exc}") from None
+
+    def write_meta(self, meta: dict[str, object]) -> None:
+        atomic_write_text(self.meta, json.dumps(meta, indent=2) + "\n")
+
+    def read_meta(self) -> dict[str, object]:
+        try:
+            return json.loads(self.meta.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            return {}
+
+
+class LearningSession:
+    """Drives :class:`Evolution` for one folder, with checkpoints and outputs."""
+
+    def __init__(
+        self,
+        config: LearnConfig,
+        folder: RunFolder,
+        *,
+        engine: str = "auto",
+        quiet: bool = False,
+        checkpoint_generations: int = 100,
+        checkpoint_seconds: float = 10.0,
+        on_generation: Callable[[EvolutionState], None] | None = None,
+    ) -> None:
+        self.config = config
+        self.folder = folder
+        self.engine = engine
+        self.quiet = quiet
+        self.checkpoint_generations = checkpoint_generations
+        self.checkpoint_seconds = checkpoint_seconds
+        self.on_generation = on_generation
+        vocabulary = pool(config.pool).vocabulary
+        self.evolution = Evolution(
+            config, vocabulary.conditions, vocabulary.actions, make_scorer(_settings(config), config.seed, engine)
+        )
+        self.journal = checkpoint.Journal(folder.checkpoints / checkpoint.JOURNAL)
+        self.points: list[CurvePoint] = []
+        self._wall_before = 0.0
+        self._started = time.monotonic()
+        self._log_buffer: list[str] = []
+        self._log_bytes = 0
+
+    # ----- starting -----
+
+    def _clock(self) -> float:
+        return self._wall_before + time.monotonic() - self._started
+
+    def start_new(self) -> EvolutionState:
+        self.folder.create()
+        atomic_write_text(self.folder.config, tomli_w.dumps(self.config.to_dict()))
+        self.folder.write_meta(self._meta("running"))
+        for stale in (checkpoint.JOURNAL, checkpoint.CURRENT, checkpoint.PREVIOUS):
+            (self.folder.checkpoints / stale).unlink(missing_ok=True)
+        atomic_write_text(self.folder.log, LOG_HEADER)
+        self._log_bytes = len(LOG_HEADER)
+        state = self.evolution.start(self._clock)
+        self._after_generation(state)
+        self._checkpoint(state)
+        return state
+
+    def resume(self) -> EvolutionState:
+        snapshot, used = checkpoint.read_snapshot(self.folder.checkpoints)
+        if snapshot.config != self.config.to_dict():
+            raise EvobtError(f"{self.folder.path}: config.toml does not match the checkpoint")
+        try:
+            log_data = self.folder.log.read_bytes()[: snapshot.log_bytes]
+        except OSError as exc:
+            raise EvobtError(f"cannot read {self.folder.log}: {exc.strerror or exc}") from None
+        if len(log_data) != snapshot.log_bytes:
+            raise EvobtError(f"{self.folder.log} is shorter than the checkpoint says")
+        entries = self.journal.load(snapshot.journal_bytes, snapshot.journal_sha256)
+        with open(self.folder.log, "r+b") as handle:
+            handle.truncate(snapshot.log_bytes)
+        self._log_bytes = snapshot.log_bytes
+        self.points = _points_from_log(log_data.decode())
+        cache = FitnessCache(self.evolution.scorer, self.config.reevaluates)
+        cache.restore(entries)
+        cache.journal.clear()
+        rng = random.Random()
+        rng.setstate(snapshot.rng_state)
+        self._wall_before = snapshot.wall_s
+        self._started = time.monotonic()
+        if not self.quiet:
+            print(
+                f"resuming {self.folder.path} from checkpoint/{used} at generation {snapshot.generation}",
+                file=sys.stderr,
+            )
+        meta = self.folder.read_meta()
+        meta["status"] = "running"
+        self.folder.write_meta(meta)
+        return EvolutionState(snapshot.generation, snapshot.population, snapshot.fitness, rng, cache, [])
+
+    # ----- running -----
+
+    def _after_generation(self, state: EvolutionState) -> None:
+        record = state.records[-1]
+        state.records.clear()
+        line = _log_line(record)
+        self._log_buffer.append(line)
+        self.points.append(CurvePoint(record.episodes, record.best_fitness))
+        self.journal.add(state.cache.journal)
+        state.cache.journal.clear()
+        if self.on_generation is not None:
+            self.on_generation(state)
+
+    def _flush_logs(self) -> None:
+        self.journal.flush()
+        if self._log_buffer:
+            data = "".join(self._log_buffer).encode()
+            try:
+                with open(self.folder.log, "ab") as handle:
+                    handle.write(data)
+            except OSError as exc:
+                raise EvobtError(f"cannot write {self.folder.log}: {exc.strerror or exc}") from None
+            self._log_bytes += len(data)
+            self._log_buffer.clear()
+
+    def _checkpoint(self, state: EvolutionState) -> None:
+        self._flush_logs()
+        snapshot = checkpoint.Snapshot(
+            generation=state.generation,
+            population=state.population,
+            fitness=state.fitness,
+            rng_state=state.rng.getstate(),
+            episodes=state.cache.episodes,
+            journal_bytes=self.journal.size,
+            journal_sha256=self.journal.digest.hexdigest(),
+            log_bytes=self._log_bytes,
+            wall_s=self._clock(),
+            config=self.config.to_dict(),
+        )
+        checkpoint.write_snapshot(self.folder.checkpoints, snapshot)
+
+    def run(self, state: EvolutionState) -> RunResult:
+        progress = Progress(self.config.generations, enabled=not self.quiet)
+        last_checkpoint = time.monotonic()
+        try:
+            while not self.evolution.finished(state):
+                self.evolution.step(state, self._clock)
+                self._after_generation(state)
+                now = time.monotonic()
+                due = state.generation % self.checkpoint_generations == 0
+                if due or now - last_checkpoint >= self.checkpoint_seconds:
+                    self._checkpoint(state)
+                    last_checkpoint = now
+                progress.update(state.generation, state.cache.episodes, self.points[-1].best_fitness)
+        except KeyboardInterrupt:
+            progress.close()
+            self._checkpoint(state)
+            self._write_outputs(state, final=False)
+            meta = self.folder.read_meta()
+            meta.update(status="interrupted", interrupted=_now())
+            self.folder.write_meta(meta)
+            raise
+        progress.update(state.generation, state.cache.episodes, self.points[-1].best_fitness, force=True)
+        progress.close()
+        self._checkpoint(state)
+        (self.folder.checkpoints / checkpoint.PREVIOUS).unlink(missing_ok=True)
+        self._write_outputs(state, final=True)
+        meta = self.folder.read_meta()
+        meta.update(status="finished", finished=_now(), wall_s=round(self._clock(), 3))
+        self.folder.write_meta(meta)
+        best, fitness = state.best()
+        return RunResult(self.folder.path, " ".join(best), fitness, state.generation, state.cache.episodes, True)
+
+    def _write_outputs(self, state: EvolutionState, final: bool) -> None:
+        best, fitness = state.best()
+        path = self.folder.path
+        write_best(path / "best.json", best, fitness, state.generation, state.cache.evaluations(best))
+        title = f"scenario {self.config.scenario}, {self.config.faults}, seed {self.config.seed}"
+        write_curve(path / "curve.png", self.points, title)
+        write_tree_picture(path / "tree.png", best)
+        if final:
+            seed = final_episode_seed(self.config.seed)
+            evaluator = get_evaluator(self.engine)
+            values, completed = evaluator.score(best, _settings(self.config), seed, range(self.config.final_episodes))
+            write_final(path / "final.json", best, list(values), list(completed), self.config.faults, seed)
+
+    def _meta(self, status: str) -> dict[str, object]:
+        return {
+            "seed": self.config.seed,
+            "evobt_version": __version__,
+            "python": platform.python_version(),
+            "platform": platform.platform(),
+            "started": _now(),
+            "status": status,
+        }
+
+
+def _now() -> str:
+    return datetime.now(UTC).isoformat(timespec="seconds")
+
+
+def _points_from_log(text: str) -> list[CurvePoint]:
+    points = []
+    for line in text.splitlines()[1:]:
+        fields = line.split(",")
+        points.append(CurvePoint(int(fields[1]), float(fields[2])))
+    return points
+
+
+def default_folder(config: LearnConfig) -> Path:
+    return Path("runs") / f"scenario{config.scenario}-{config.faults}-seed{config.seed}"
+
+
+def learn(
+    config: LearnConfig,
+    out: Path | None = None,
+    *,
+    engine: str = "auto",
+    quiet: bool = False,
+    checkpoint_generations: int = 100,
+    checkpoint_seconds: float = 10.0,
+) -> RunResult:
+    """Run a new learning run into ``out`` (refused if it already holds a run)."""
+    folder = RunFolder(out or default_folder(config))
+    if folder.holds_run():
+        raise EvobtError(f"{folder.path} already holds a run; continue it with --resume {folder.path}")
+    session = LearningSession(
+        config,
+        folder,
+        engine=engine,
+        quiet=quiet,
+        checkpoint_generations=checkpoint_generations,
+        checkpoint_seconds=checkpoint_seconds,
+    )
+    state = session.start_new()
+    return session.run(state)
+
+
+def resume(path: Path, *, engine: str = "auto", quiet: bool = False, checkpoint_seconds: float = 10.0) -> RunResult:
+    """Continue the run in ``path`` from its newest intact checkpoint."""
+    folder = RunFolder(path)
+    if not folder.path.is_dir() or not folder.config.exists():
+        raise EvobtError(f"{path} is not a run folder (no config.toml)")
+    config = make_config(load_config_file(folder.config))
+    meta = folder.read_meta()
+    session = LearningSession(config, folder, engine=engine, quiet=quiet, checkpoint_seconds=checkpoint_seconds)
+    if meta.get("status") == "finished" and (folder.path / "final.json").exists():
+        best = json.loads((folder.path / "best.json").read_text(encoding="utf-8"))
+        if not quiet:
+            print(f"{path} is already finished", file=sys.stderr)
+        return RunResult(folder.path, best["text"], best["fitness"], -1, -1, True)
+    state = session.resume()
+    return session.run(state)
