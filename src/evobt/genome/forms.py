@@ -25,7 +25,8 @@ def tokens_from_json(text: str) -> Tree:
     """Decode the JSON form into tokens, without checking them."""
     try:
         value = json.loads(text)
-    except (json.JSONDecodeError, RecursionError) as exc:
+    except (ValueError, RecursionError) as exc:
+        # ValueError covers JSONDecodeError and also integers too long to convert.
         raise TreeError(f"the tree is not valid JSON: {exc}") from None
     if not isinstance(value, list):
         raise TreeError("a JSON tree must be a list of token strings")

@@ -38,6 +38,8 @@ def check_well_formed(tree: Sequence[str], vocabulary: Vocabulary) -> None:
         if is_control(first) or first == UP:
             raise TreeError(f"token 0 {first!r} alone is not a tree; a lone token must be a leaf")
         return
+    if first == UP:
+        raise TreeError("token 0 ')' closes nothing")
     if not is_control(first):
         raise TreeError(
             f"token 0 {first!r} is a leaf followed by more tokens; "
