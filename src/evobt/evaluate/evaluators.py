@@ -69,3 +69,15 @@ def get_evaluator(name: str = "auto") -> Evaluator:
         return _FACTORIES[name]()
     except KeyError:
         raise EvobtError(f"unknown engine {name!r}; available: {', '.join(available_engines())}") from None
+
+
+def _register_compiled_engine() -> None:
+    """The compiled engine, when its extension was built (it is optional)."""
+    try:
+        from evobt.fast import FastEvaluator
+    except ImportError:
+        return
+    register_evaluator("fast", FastEvaluator)
+
+
+_register_compiled_engine()
