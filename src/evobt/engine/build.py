@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable, Sequence
 
 from evobt.engine.nodes import Behavior, Fallback, Leaf, Node
@@ -10,14 +11,23 @@ from evobt.genome.tokens import FALLBACK, SEQUENCE, UP
 
 LeafFactory = Callable[[str], Behavior]
 
+# Frames a tick needs beyond one per nesting level (leaf, behavior, transition, caller).
+_RECURSION_HEADROOM = 1000
+
 
 def build_tree(tree: Sequence[str], make_behavior: LeafFactory) -> Node:
-    """Build the node tree of a well-formed token tuple; each leaf gets a fresh behavior."""
+    """Build the node tree of a well-formed token tuple; each leaf gets a fresh behavior.
+
+    Ticking and halting recurse once per nesting level, so the interpreter's recursion
+    limit is raised (never lowered) to fit the tree: any well-formed tree can be run.
+    """
     stack: list[tuple[str, list[Node]]] = []
     root: Node | None = None
+    depth = 0
     for token in tree:
-        if token == SEQUENCE or token == FALLBACK:
+        if token in (SEQUENCE, FALLBACK):
             stack.append((token, []))
+            depth = max(depth, len(stack))
             continue
         if token == UP:
             kind, children = stack.pop()
@@ -30,4 +40,7 @@ def build_tree(tree: Sequence[str], make_behavior: LeafFactory) -> Node:
             root = node
     if root is None or stack:
         raise ValueError("not a well-formed tree")
+    needed = 2 * depth + _RECURSION_HEADROOM
+    if sys.getrecursionlimit() < needed:
+        sys.setrecursionlimit(needed)
     return root
