@@ -8,6 +8,7 @@ must agree with it (the differential tests check that).
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable, Sequence
 from typing import Protocol
 
@@ -49,6 +50,13 @@ class ReferenceEvaluator:
 
 _FACTORIES: dict[str, Callable[[], Evaluator]] = {"reference": ReferenceEvaluator}
 _PREFERRED = ["fast", "reference"]
+# Engines in other behavior-tree libraries: their module registers them on first use, so
+# importing evobt never imports those optional packages.
+_OPTIONAL_MODULES = {
+    "btcpp": "evobt.interop.btcpp_engine",
+    "pytrees": "evobt.interop.pytrees_engine",
+    "pytrees-exact": "evobt.interop.pytrees_engine",
+}
 
 
 def register_evaluator(name: str, factory: Callable[[], Evaluator]) -> None:
@@ -56,7 +64,14 @@ def register_evaluator(name: str, factory: Callable[[], Evaluator]) -> None:
 
 
 def available_engines() -> list[str]:
-    return sorted(_FACTORIES)
+    return sorted(set(_FACTORIES) | set(_OPTIONAL_MODULES))
+
+
+def _load_optional_engine(name: str) -> None:
+    try:
+        importlib.import_module(_OPTIONAL_MODULES[name])
+    except ImportError as exc:
+        raise EvobtError(f"engine {name!r} is not installed ({exc}); pip install 'evobt[interop]'") from None
 
 
 def get_evaluator(name: str = "auto") -> Evaluator:
@@ -65,6 +80,8 @@ def get_evaluator(name: str = "auto") -> Evaluator:
         for candidate in _PREFERRED:
             if candidate in _FACTORIES:
                 return _FACTORIES[candidate]()
+    if name not in _FACTORIES and name in _OPTIONAL_MODULES:
+        _load_optional_engine(name)
     try:
         return _FACTORIES[name]()
     except KeyError:
