@@ -553,10 +553,7 @@ static void score_episode(const Node *nodes, int32_t n, int scenario, const Faul
 /* ----- from Python objects to compiled trees ----- */
 
 static int token_code(PyObject *token) {
-    if (PyLong_Check(token)) {
-        long code = PyLong_AsLong(token);
-        if (code >= 0 && code < token_count) return (int)code;
-    } else if (PyUnicode_Check(token)) {
+    if (PyUnicode_Check(token)) {
         PyObject *code = PyDict_GetItemWithError(token_codes, token);
         if (code) return (int)PyLong_AsLong(code);
         if (PyErr_Occurred()) return -1;
@@ -565,7 +562,7 @@ static int token_code(PyObject *token) {
     return -1;
 }
 
-/* Codes of a tree: bytes of codes, or a sequence of tokens (str) or codes (int). */
+/* Codes of a tree: bytes of codes, or a sequence of tokens (str). */
 static uint8_t *tree_codes(PyObject *tree, Py_ssize_t *count, PyObject **keep) {
     *keep = NULL;
     if (PyBytes_Check(tree)) {
