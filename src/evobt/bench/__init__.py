@@ -1,0 +1,1 @@
+"""``evobt bench``: how fast each evaluator scores the standard benchmark set, and a learning run."""

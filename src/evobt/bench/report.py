@@ -1,0 +1,119 @@
+"""The benchmark's table, printed and written to ``benchmarks/results.md`` with the machine."""
+
+from __future__ import annotations
+
+import datetime
+from pathlib import Path
+
+from evobt import __version__
+from evobt.bench import machine
+from evobt.bench.run import ENGINES, LEVELS, Results
+
+# The authors' code on this kind of machine (issue 4): quoted, not measured by evobt.
+AUTHORS_EPISODES_PER_S = (500, 1200)
+
+
+def _rate(value: float) -> str:
+    return f"{value:,.0f}"
+
+
+def rows(results: Results) -> list[tuple[str, ...]]:
+    """(measurement, deterministic, stoch3) rows; every figure is a median over repeats."""
+    table: list[tuple[str, ...]] = []
+    engines = results.engines
+    for name in ENGINES:
+        if name in results.missing:
+            table.append((f"{name}: episodes/s", *("not installed" for _ in LEVELS)))
+            continue
+        table.append((f"{name}: episodes/s", *(_rate(engines[(name, level)].rate) for level in LEVELS)))
+    if ("fast", LEVELS[0]) in engines:
+        for other in ENGINES[1:]:
+            if (other, LEVELS[0]) in engines:
+                ratios = (f"{engines[('fast', level)].rate / engines[(other, level)].rate:,.0f}x" for level in LEVELS)
+                table.append((f"fast / {other}", *ratios))
+    process = results.process
+    table.append(("`evobt evaluate --input` process: episodes/s", *(_rate(process[level].rate) for level in LEVELS)))
+    low, high = AUTHORS_EPISODES_PER_S
+    table.append(
+        (
+            f"  the same / authors' code ({low}-{high} episodes/s, quoted)",
+            *(f"{process[level].rate / high:,.0f}x-{process[level].rate / low:,.0f}x" for level in LEVELS),
+        )
+    )
+    learning = {timing.faults: timing for timing in results.learning}
+    if any(timing.skipped for timing in results.learning):
+        reason = next(timing.skipped for timing in results.learning if timing.skipped)
+        table.append(("generations/s of a learning run", *(reason for _ in LEVELS)))
+    else:
+        table.append(
+            (
+                f"generations/s of a learning run ({results.plan.generations} generations)",
+                *(f"{learning[level].rate:,.0f} ({learning[level].seconds:.1f} s)" for level in LEVELS),
+            )
+        )
+        table.append(("  episodes scored in that run", *(f"{learning[level].episodes:,}" for level in LEVELS)))
+    if results.learn_process_s:
+        table.append(
+            (
+                f"`evobt learn` process, {results.plan.generations} generations (s)",
+                *(f"{results.learn_process_s.get(level, 0.0):.1f}" for level in LEVELS),
+            )
+        )
+    return table
+
+
+def text_table(results: Results) -> str:
+    table = [("measurement (scenario 1)", *LEVELS), *rows(results)]
+    widths = [max(len(row[column]) for row in table) for column in range(len(table[0]))]
+    lines = []
+    for number, row in enumerate(table):
+        cells = [row[0].ljust(widths[0])] + [cell.rjust(width) for cell, width in zip(row[1:], widths[1:], strict=True)]
+        lines.append("  ".join(cells))
+        if number == 0:
+            lines.append("  ".join("-" * width for width in widths))
+    lines.append(f"start-up of one `evobt evaluate` process: {results.startup_s * 1000:.0f} ms")
+    return "\n".join(lines)
+
+
+def markdown(results: Results, command: str) -> str:
+    plan = results.plan
+    table = [("measurement (scenario 1)", *LEVELS), *rows(results)]
+    lines = [
+        "# evobt benchmark",
+        "",
+        f"`{command}` on {datetime.date.today().isoformat()}, evobt {__version__}.",
+        "",
+        "## Machine",
+        "",
+        *(f"- {key}: {value}" for key, value in machine.describe().items()),
+        "",
+        "## Results",
+        "",
+        f"| {' | '.join(table[0])} |",
+        f"|{'---|' * len(table[0])}",
+        *(f"| {' | '.join(row)} |" for row in table[1:]),
+        "",
+        f"Start-up of one `evobt evaluate` process (one tree, one episode): {results.startup_s * 1000:.0f} ms.",
+        "",
+        "## What was measured",
+        "",
+        f"- Trees: the standard set, {results.tree_count - 1} random valid trees of lengths 4 to 25 from the "
+        "scenario-1 pool (structural rules of spec section 1, fixed seed) plus the Fig. 1 tree.",
+        "- Episodes/s: each engine scores every tree on its own episodes "
+        f"({', '.join(f'{name} {count}' for name, count in plan.episodes.items())} per tree), one call per tree "
+        f"as `evobt evaluate` makes them, on one core; median of {plan.repeats} repeats, all in the same run.",
+        f"- The process row: `evobt evaluate --input FILE --episodes {plan.process_episodes} --json` over the "
+        f"same trees, start-up, parsing and output included; median of {plan.process_repeats} processes.",
+        "- Authors' code: the paper's implementation (py_trees 0.6) was quoted at 500 to 1200 episodes/s on this "
+        "kind of machine; it is not run here.",
+        "- Learning: the GP loop of `evobt.gp` in-process (operators, cache, batch evaluation with the fastest "
+        "engine), paper settings, scenario 1; the `evobt learn` row, when present, is a whole process with its "
+        "run folder and final evaluation.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def write_markdown(results: Results, command: str, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(markdown(results, command), encoding="utf-8")

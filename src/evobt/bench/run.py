@@ -1,0 +1,81 @@
+"""What ``evobt bench`` measures, in which sizes, and the collected results."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from evobt.bench import measure
+from evobt.bench.trees import STANDARD_COUNT, STANDARD_SEED, standard_trees
+from evobt.tasks.pickplace.settings import PickPlaceSettings
+
+ENGINES = ("fast", "reference", "pytrees")
+LEVELS = ("deterministic", "stoch3")
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Sizes of one benchmark: how many trees, episodes per tree per engine, generations."""
+
+    trees: int = STANDARD_COUNT
+    episodes: dict[str, int] = field(default_factory=lambda: {"fast": 200, "reference": 2, "pytrees": 1})
+    process_episodes: int = 1000
+    process_repeats: int = 5
+    generations: int = 8000
+    learn_process: bool = True
+    repeats: int = measure.REPEATS
+
+    @classmethod
+    def quick(cls, trees: int = 200, generations: int = 300) -> Plan:
+        return cls(
+            trees=trees,
+            episodes={"fast": 50, "reference": 1, "pytrees": 1},
+            process_episodes=500,
+            process_repeats=3,
+            generations=generations,
+            learn_process=False,
+        )
+
+
+@dataclass
+class Results:
+    plan: Plan
+    engines: dict[tuple[str, str], measure.Timing] = field(default_factory=dict)
+    missing: list[str] = field(default_factory=list)
+    process: dict[str, measure.Timing] = field(default_factory=dict)
+    startup_s: float = 0.0
+    learning: list[measure.LearningTiming] = field(default_factory=list)
+    learn_process_s: dict[str, float] = field(default_factory=dict)
+    tree_count: int = 0
+
+
+def run_benchmark(plan: Plan, progress: Callable[[str], None] = lambda _: None) -> Results:
+    trees = standard_trees(plan.trees, STANDARD_SEED)
+    results = Results(plan, tree_count=len(trees))
+    for name in ENGINES:
+        evaluator = measure.load_engine(name)
+        if evaluator is None:
+            results.missing.append(name)
+            continue
+        for level in LEVELS:
+            progress(f"{name} {level}")
+            settings = PickPlaceSettings.of(1, level)
+            results.engines[(name, level)] = measure.engine_timing(
+                evaluator, trees, settings, plan.episodes[name], plan.repeats
+            )
+    process_engine = "fast" if ("fast", LEVELS[0]) in results.engines else "reference"
+    progress("evobt evaluate processes")
+    results.startup_s = measure.startup_seconds(plan.process_repeats)
+    for level in LEVELS:
+        results.process[level] = measure.process_timing(
+            trees, level, plan.process_episodes, process_engine, plan.process_repeats
+        )
+    for level in LEVELS:
+        progress(f"learning {level}")
+        timing = measure.learning_timing(level, plan.generations, "auto")
+        results.learning.append(timing)
+        if plan.learn_process and not timing.skipped:
+            seconds = measure.learn_process_seconds(level, plan.generations, "auto")
+            if seconds is not None:
+                results.learn_process_s[level] = seconds
+    return results

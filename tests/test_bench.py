@@ -1,0 +1,43 @@
+"""``evobt bench``: the standard tree set and the results file (no timing is asserted)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from evobt.bench.trees import FIG1, MAX_LENGTH, MIN_LENGTH, standard_trees
+from evobt.cli import main
+from evobt.genome.forms import read_tree
+from evobt.genome.rules import is_valid
+from evobt.genome.tokens import tree_length
+from evobt.tasks.pickplace.behaviors import VOCABULARY
+from evobt.tasks.pickplace.pools import pool
+
+
+def test_standard_set_is_fixed_valid_and_ends_with_fig1() -> None:
+    trees = standard_trees(300)
+    assert trees == standard_trees(300)
+    assert len(trees) == 301
+    assert trees[-1] == read_tree(FIG1, VOCABULARY)
+    leaves = pool("scenario1").leaves
+    assert all(is_valid(tree, VOCABULARY, leaves) for tree in trees)
+    lengths = {tree_length(tree) for tree in trees[:-1]}
+    assert min(lengths) == MIN_LENGTH and max(lengths) == MAX_LENGTH
+    assert len(set(trees)) > 290
+
+
+def test_quick_bench_prints_the_table_and_writes_the_results_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    output = tmp_path / "benchmarks" / "results.md"
+    assert main(["bench", "--quick", "--trees", "8", "--generations", "3", "--output", str(output)]) == 0
+    printed = capsys.readouterr().out
+    assert "reference: episodes/s" in printed and "`evobt evaluate --input` process" in printed
+    text = output.read_text(encoding="utf-8")
+    assert "`evobt bench --quick --trees 8 --generations 3`" in text
+    for key in ("- CPU: ", "- cores: ", "- Python: "):
+        assert key in text
+    assert "| measurement (scenario 1) | deterministic | stoch3 |" in text
+    assert "generations/s of a learning run" in text
+    assert "8 random valid trees" in text
