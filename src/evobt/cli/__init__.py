@@ -11,7 +11,7 @@ from typing import NoReturn
 from evobt import __version__
 from evobt.errors import EvobtError
 
-COMMAND_MODULES = ("evaluate", "learn")
+COMMAND_MODULES = ("evaluate", "learn", "bench")
 
 
 class OneLineParser(argparse.ArgumentParser):
