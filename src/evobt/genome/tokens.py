@@ -20,7 +20,7 @@ Tree = tuple[str, ...]
 
 
 def is_control(token: str) -> bool:
-    return token == SEQUENCE or token == FALLBACK
+    return token in CONTROL_TOKENS
 
 
 def is_condition_name(token: str) -> bool:

@@ -73,7 +73,8 @@ class PickPlaceWorld:
         if cube >= len(self.cubes):
             return False
         position = self.cubes[cube]
-        return position[0] == world.CUBE_GOAL[0] and position[1] == world.CUBE_GOAL[1] and position[2] == world.CUBE_GOAL[2]
+        goal = world.CUBE_GOAL
+        return position[0] == goal[0] and position[1] == goal[1] and position[2] == goal[2]
 
     def total_goal_distance(self) -> float:
         total = 0.0

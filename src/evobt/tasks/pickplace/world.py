@@ -68,7 +68,7 @@ def heading(pose: int) -> tuple[int, int]:
     """The direction the robot faces at a pose; a held cube sits 0.3 m that way."""
     if pose == SPAWN:
         return (0, 1)
-    if pose == PICK_TABLE_0 or pose == PICK_TABLE_1:
+    if pose in (PICK_TABLE_0, PICK_TABLE_1):
         return (0, -1)
     if pose == PICK_TABLE_2:
         return (-1, 0)
