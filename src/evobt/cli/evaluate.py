@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+from evobt.cli.options import add_seed_option, add_task_options, whole_number
 from evobt.errors import EvobtError, TreeError
 from evobt.evaluate import evaluate_many, get_evaluator
 from evobt.evaluate.api import Evaluation
@@ -14,7 +15,6 @@ from evobt.genome import read_tree, rule_violations
 from evobt.genome.tokens import Tree
 from evobt.tasks.pickplace.behaviors import VOCABULARY
 from evobt.tasks.pickplace.pools import pool
-from evobt.cli.options import add_seed_option, add_task_options, whole_number
 
 MAX_INPUT_BYTES = 64 * 1024 * 1024
 
@@ -38,7 +38,7 @@ def _read_input(path: Path) -> list[tuple[str, str]]:
     try:
         if path.stat().st_size > MAX_INPUT_BYTES:
             raise EvobtError(f"{path}: larger than {MAX_INPUT_BYTES // 2**20} MiB")
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError:
         raise EvobtError(f"{path}: not UTF-8 text") from None
     except OSError as exc:
