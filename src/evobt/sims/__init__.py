@@ -1,0 +1,1 @@
+"""Detailed simulators that run the same behavior trees as the state machine."""

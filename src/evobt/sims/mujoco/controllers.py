@@ -1,0 +1,294 @@
+"""The robot's controllers, as generators over control periods (see :mod:`.world`).
+
+Each yields after setting its commands and returns True or False from what the physics
+and the sensors show at the end. Navigation acts only on the particle filter's
+estimate; the pick finds the cube in the head camera's image; grasps hold by friction.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from evobt.sims.mujoco.faults import MoveFaults
+from evobt.sims.mujoco.localisation import wrap
+from evobt.sims.mujoco.planning import plan
+from evobt.sims.mujoco.robot import (
+    FINGER_CLOSED_M,
+    FINGER_OPEN_M,
+    GRASP_OFFSET_M,
+    GRIP_FORCE_N,
+    HEAD_DOWN_RAD,
+    TUCKED,
+    ArmPose,
+)
+from evobt.sims.mujoco.scene import CUBE_HALF_M, TABLE_TOP_M
+from evobt.sims.mujoco.world import CONTROL_DT, Controller, MujocoWorld
+
+SPEED = 0.3
+TURN_RATE = 0.8
+ARM_SPEED = 0.25
+POSE_TOLERANCE_M = 0.05
+YAW_TOLERANCE = 0.05
+NEAR_POSE_M = 0.2
+NEAR_YAW = 0.35
+SLIP_GRIP_N = 0.25
+SWEEP_SCANS = 16
+SCAN_EVERY = 10
+LIFT_M = 0.1
+
+
+def periods(seconds: float) -> range:
+    return range(max(1, round(seconds / CONTROL_DT)))
+
+
+def at_pose(world: MujocoWorld, target: tuple[float, float], yaw: float, loose: bool = False) -> bool:
+    """Whether the *estimate* is at the target pose; ``loose`` allows for the small turns of a pick."""
+    x, y, heading = world.filter.estimate()
+    distance, turn = (NEAR_POSE_M, NEAR_YAW) if loose else (POSE_TOLERANCE_M, YAW_TOLERANCE)
+    return math.hypot(target[0] - x, target[1] - y) < distance and abs(wrap(yaw - heading)) < turn
+
+
+def tucked(world: MujocoWorld, pose: ArmPose = TUCKED) -> bool:
+    arm = world.robot.arm()
+    return abs(arm.lift - pose.lift) < 0.03 and abs(arm.reach - pose.reach) < 0.03
+
+
+def head_to(world: MujocoWorld, tilt: float) -> Controller:
+    robot = world.robot
+    robot.set_head(tilt)
+    for _ in periods(3.0):
+        yield
+        if abs(robot.joint("head_tilt") - tilt) < 0.02:
+            return True
+    return False
+
+
+def _arm_path(world: MujocoWorld, target: ArmPose) -> Controller:
+    robot = world.robot
+    start = robot.arm()
+    distance = max(abs(target.lift - start.lift), abs(target.reach - start.reach))
+    steps = periods(max(0.5, distance / ARM_SPEED))
+    for k in steps:
+        t = (k + 1) / len(steps)
+        robot.set_arm(
+            ArmPose(start.lift + (target.lift - start.lift) * t, start.reach + (target.reach - start.reach) * t)
+        )
+        yield
+    for _ in periods(1.0):
+        if tucked(world, target):
+            return True
+        yield
+    return tucked(world, target)
+
+
+def arm_to(world: MujocoWorld, target: ArmPose, name: str) -> Controller:
+    """An arm configuration: the gripper opens first (so a held cube is let go), then a joint-space path."""
+    world.robot.set_fingers(FINGER_OPEN_M)
+    world.carrying = False
+    world.arm_mode = None
+    for _ in periods(0.3):
+        yield
+    reached = yield from _arm_path(world, target)
+    world.arm_mode = name if reached else None
+    return reached
+
+
+def localise(world: MujocoWorld, glare: bool) -> Controller:
+    """Global localisation: turn a full circle, scanning, with a likelihood that narrows."""
+    pf = world.filter
+    pf.start_global()
+    for scan_index in range(SWEEP_SCANS):
+        for _ in range(SCAN_EVERY):
+            world.robot.drive(0.0, TURN_RATE)
+            yield
+        ranges = world.scan()
+        if glare:
+            blinded = world.rng.random(len(ranges)) < 0.9
+            ranges[blinded] = world.rng.uniform(0.2, 8.0, int(blinded.sum()))
+        pf.correct(ranges, max(0.15, 1.5 * 0.7**scan_index))
+    for _ in periods(0.3):
+        yield
+    return pf.settle()
+
+
+def _ready_to_move(world: MujocoWorld) -> bool:
+    head_up = world.robot.joint("head_tilt") < 0.2
+    return head_up and (tucked(world) or (world.carrying and world.held_cube() is not None))
+
+
+def navigate(world: MujocoWorld, target: tuple[float, float], yaw: float, faults: MoveFaults) -> Controller:
+    """Plan on the map from the estimate, follow the path, then turn to ``yaw``.
+
+    Fails when not ready (head not up, arm neither tucked nor carrying), when no path
+    exists, when the base makes no progress, when the filter loses track, or when a
+    carried cube is lost.
+    """
+    robot, pf = world.robot, world.filter
+    if not _ready_to_move(world):
+        yield
+        return False
+    if at_pose(world, target, yaw):
+        return True
+    x, y, _ = pf.estimate()
+    path = plan((x, y), target)
+    if path is None:
+        yield
+        return False
+    length = sum(math.dist(a, b) for a, b in zip([(x, y), *path[:-1]], path, strict=True))
+    if faults.drop and world.held_cube() is not None:
+        robot.set_fingers(FINGER_OPEN_M)
+        for _ in periods(0.6):
+            yield
+        world.carrying = False
+        return False
+    deadline = world.time + 3.0 * length / SPEED + 20.0
+    lost_pending = faults.lost
+    carrying = world.held_cube() is not None
+    travelled = 0.0
+    for index, waypoint in enumerate(path):
+        final = index == len(path) - 1
+        best, best_time = math.inf, world.time
+        while True:
+            ex, ey, heading = pf.estimate()
+            dx, dy = waypoint[0] - ex, waypoint[1] - ey
+            distance = math.hypot(dx, dy)
+            if distance < (0.03 if final else 0.2):
+                break
+            if pf.is_lost():
+                pf.lose()
+                return False
+            if (carrying and world.held_cube() is None) or world.time > deadline:
+                return False
+            if distance < best - 0.05:
+                best, best_time = distance, world.time
+            elif world.time - best_time > 5.0:
+                return False
+            if lost_pending and travelled >= length / 2:
+                lost_pending = False
+                pf.particles[:, :2] += world.rng.uniform(1.5, 2.5, 2)
+            error = wrap(math.atan2(dy, dx) - heading)
+            forward = SPEED * max(0.0, math.cos(error)) if abs(error) < 0.6 else 0.0
+            if final:
+                forward = min(forward, 0.8 * distance + 0.03)
+            robot.drive(forward, float(np.clip(2.5 * error, -TURN_RATE, TURN_RATE)))
+            yield
+            travelled += forward * CONTROL_DT
+    return (yield from _turn_to(world, yaw))
+
+
+def _turn_to(world: MujocoWorld, yaw: float) -> Controller:
+    for _ in periods(12.0):
+        error = wrap(yaw - world.filter.estimate()[2])
+        if abs(error) < YAW_TOLERANCE * 0.5:
+            return True
+        world.robot.drive(0.0, float(np.clip(2.5 * error, -TURN_RATE, TURN_RATE)))
+        yield
+    return False
+
+
+def _cube_in_view(world: MujocoWorld) -> int | None:
+    """The nearest cube the head camera sees, within arm's length of the base."""
+    x, y, _ = world.robot.pose()
+    seen = []
+    for cube in range(len(world.cubes)):
+        position = world.cube_position(cube)
+        distance = math.hypot(position[0] - x, position[1] - y)
+        if distance < 1.0 and world.robot.sees(position, world.cube_geoms[cube]):
+            seen.append((distance, cube))
+    return min(seen)[1] if seen else None
+
+
+def _cube_in_base_frame(world: MujocoWorld, cube: int) -> tuple[float, float, float]:
+    """The camera's measurement of the cube, in the base frame (a few millimetres of noise)."""
+    x, y, yaw = world.robot.pose()
+    position = world.cube_position(cube) + world.rng.normal(0.0, 0.003, 3)
+    dx, dy = position[0] - x, position[1] - y
+    return dx * math.cos(yaw) + dy * math.sin(yaw), -dx * math.sin(yaw) + dy * math.cos(yaw), float(position[2])
+
+
+def pick(world: MujocoWorld, slip: bool) -> Controller:
+    """See the cube, face it, reach, close, lift; success only if the pads hold it up."""
+    robot = world.robot
+    if not tucked(world):
+        yield
+        return False
+    for _ in periods(0.5):
+        yield
+    cube = _cube_in_view(world)
+    if cube is None:
+        return False
+    for _ in periods(3.0):
+        forward, side, _ = _cube_in_base_frame(world, cube)
+        bearing = math.atan2(side, forward)
+        if abs(bearing) < 0.01:
+            break
+        robot.drive(0.0, float(np.clip(3.0 * bearing, -0.5, 0.5)))
+        yield
+    forward, _, height = _cube_in_base_frame(world, cube)
+    reach = forward - GRASP_OFFSET_M
+    if not 0.1 < reach < 0.58:
+        return False
+    robot.set_fingers(FINGER_OPEN_M)
+    grasp_height = height + 0.008
+    yield from _arm_path(world, ArmPose(grasp_height, 0.0))
+    yield from _arm_path(world, ArmPose(grasp_height, reach))
+    if slip:
+        robot.set_grip_force(SLIP_GRIP_N)
+    robot.set_fingers(FINGER_CLOSED_M)
+    for _ in periods(0.8):
+        yield
+    yield from _arm_path(world, ArmPose(grasp_height + LIFT_M, reach))
+    for _ in periods(0.4):
+        yield
+    lifted = world.cube_position(cube)[2] > TABLE_TOP_M + CUBE_HALF_M + LIFT_M / 2
+    held = lifted and world.held_cube() == cube
+    robot.set_grip_force(GRIP_FORCE_N)
+    if held:
+        world.carrying = True
+        world.arm_mode = "pick"
+        return True
+    robot.set_fingers(FINGER_OPEN_M)
+    yield from _arm_path(world, ArmPose(robot.arm().lift, 0.0))
+    back = yield from _arm_path(world, TUCKED)
+    world.arm_mode = "tuck" if back else None
+    return False
+
+
+def _surface_below(world: MujocoWorld, cube: int) -> float:
+    """Free drop under the held cube to the static world (table or floor)."""
+    position = world.cube_position(cube)
+    hit = np.zeros(1, dtype=np.int32)
+    distance = world.mj.mj_ray(
+        world.model, world.data, position, np.array([0.0, 0.0, -1.0]), world.robot.ray_groups, 1, -1, hit, None
+    )
+    return distance - CUBE_HALF_M if distance >= 0 else math.inf
+
+
+def place(world: MujocoWorld, jam: bool) -> Controller:
+    """Lower the held cube onto the surface below, open, back away; fails if nothing is below."""
+    robot = world.robot
+    cube = world.held_cube()
+    if cube is None or not world.carrying or robot.joint("head_tilt") < HEAD_DOWN_RAD - 0.1:
+        yield
+        return False
+    drop = _surface_below(world, cube)
+    if drop > 0.3:
+        yield
+        return False
+    arm = robot.arm()
+    yield from _arm_path(world, ArmPose(arm.lift - drop + 0.004, arm.reach))
+    if not jam:
+        robot.set_fingers(FINGER_OPEN_M)
+    for _ in periods(0.6):
+        yield
+    if world.held_cube() is not None:
+        yield from _arm_path(world, arm)
+        return False
+    world.carrying = False
+    world.arm_mode = "place"
+    lowered = robot.arm()
+    yield from _arm_path(world, ArmPose(lowered.lift + 0.06, lowered.reach))
+    yield from _arm_path(world, ArmPose(lowered.lift + 0.06, 0.1))
+    return world.held_cube() is None

@@ -1,0 +1,171 @@
+"""A particle filter on the base's range sensor, over a map of the static world.
+
+The map is the layout's boxes (what a robot would have from a floor plan); the
+measurements are MuJoCo ray casts (:meth:`Robot.range_scan`). ``start_global`` spreads
+particles over the free floor with unknown heading; each scan taken while the base
+turns re-weights and resamples them, with a likelihood that starts wide and narrows so
+the cloud can gather on the right pose. After convergence the filter tracks with fewer
+particles; a run of poorly matching scans marks it lost.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from evobt.sims.mujoco.scene import ROOM_X, ROOM_Y, Box
+
+MAX_RANGE_M = 8.0
+SCAN_ANGLES = np.radians(np.linspace(-110.0, 110.0, 15))
+GLOBAL_PARTICLES = 3000
+TRACK_PARTICLES = 300
+SIGMA_TRACK_M = 0.15
+MATCH_TOLERANCE_M = 0.3
+CONVERGED_SPREAD_M = 0.2
+CONVERGED_YAW_SPREAD = 0.1
+CONVERGED_MATCH = 0.7
+LOST_MATCH = 0.45
+
+
+def wrap(angle: np.ndarray | float) -> np.ndarray | float:
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+class RangeMap:
+    """Ray casting against axis-aligned boxes, vectorised over poses and rays."""
+
+    def __init__(self, boxes: Sequence[Box]) -> None:
+        self.low = np.array([[b.x - b.half_x, b.y - b.half_y] for b in boxes])
+        self.high = np.array([[b.x + b.half_x, b.y + b.half_y] for b in boxes])
+
+    def expected(self, poses: np.ndarray, angles: np.ndarray) -> np.ndarray:
+        """Ranges (poses x rays) from each pose (x, y, yaw) along each robot-frame angle."""
+        heading = poses[:, 2:3] + angles[None, :]
+        dx = np.cos(heading)[:, :, None]
+        dy = np.sin(heading)[:, :, None]
+        px = poses[:, 0, None, None]
+        py = poses[:, 1, None, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv_x = 1.0 / dx
+            inv_y = 1.0 / dy
+            tx1 = (self.low[None, None, :, 0] - px) * inv_x
+            tx2 = (self.high[None, None, :, 0] - px) * inv_x
+            ty1 = (self.low[None, None, :, 1] - py) * inv_y
+            ty2 = (self.high[None, None, :, 1] - py) * inv_y
+            t_near = np.maximum(np.minimum(tx1, tx2), np.minimum(ty1, ty2))
+            t_far = np.minimum(np.maximum(tx1, tx2), np.maximum(ty1, ty2))
+        hit = (t_far >= np.maximum(t_near, 0.0)) & np.isfinite(t_near)
+        distance = np.where(hit, np.maximum(t_near, 0.0), np.inf)
+        return np.minimum(distance.min(axis=2), MAX_RANGE_M)
+
+    def free(self, points: np.ndarray, margin: float) -> np.ndarray:
+        inside = (points[:, None, :] > self.low[None] - margin) & (points[:, None, :] < self.high[None] + margin)
+        in_box = inside.all(axis=2).any(axis=1)
+        in_room = (
+            (points[:, 0] > ROOM_X[0] + margin)
+            & (points[:, 0] < ROOM_X[1] - margin)
+            & (points[:, 1] > ROOM_Y[0] + margin)
+            & (points[:, 1] < ROOM_Y[1] - margin)
+        )
+        return in_room & ~in_box
+
+
+class ParticleFilter:
+    """Pose belief (x, y, yaw) as weighted particles."""
+
+    def __init__(self, range_map: RangeMap, rng: np.random.Generator, initial: tuple[float, float, float]) -> None:
+        self.map = range_map
+        self.rng = rng
+        self.particles = np.tile(np.array(initial, dtype=np.float64), (TRACK_PARTICLES, 1))
+        self.particles[:, :2] += rng.normal(0.0, 0.05, (TRACK_PARTICLES, 2))
+        self.weights = np.full(TRACK_PARTICLES, 1.0 / TRACK_PARTICLES)
+        self.converged = False
+        self.match = 0.0
+        self.poor_scans = 0
+
+    # ----- belief -----
+
+    def estimate(self) -> tuple[float, float, float]:
+        w = self.weights
+        x = float(w @ self.particles[:, 0])
+        y = float(w @ self.particles[:, 1])
+        yaw = math.atan2(float(w @ np.sin(self.particles[:, 2])), float(w @ np.cos(self.particles[:, 2])))
+        return x, y, yaw
+
+    def spread(self) -> tuple[float, float]:
+        """Position standard deviation (m) and circular heading spread (rad)."""
+        x, y, _ = self.estimate()
+        w = self.weights
+        d2 = (self.particles[:, 0] - x) ** 2 + (self.particles[:, 1] - y) ** 2
+        r = math.hypot(float(w @ np.sin(self.particles[:, 2])), float(w @ np.cos(self.particles[:, 2])))
+        return math.sqrt(float(w @ d2)), math.sqrt(max(0.0, -2.0 * math.log(max(r, 1e-12))))
+
+    # ----- updates -----
+
+    def start_global(self) -> None:
+        """Forget the pose: particles anywhere on the free floor, any heading."""
+        points = np.empty((0, 2))
+        while len(points) < GLOBAL_PARTICLES:
+            candidates = np.column_stack(
+                (self.rng.uniform(*ROOM_X, GLOBAL_PARTICLES), self.rng.uniform(*ROOM_Y, GLOBAL_PARTICLES))
+            )
+            points = np.vstack((points, candidates[self.map.free(candidates, 0.25)]))
+        yaw = self.rng.uniform(-math.pi, math.pi, GLOBAL_PARTICLES)
+        self.particles = np.column_stack((points[:GLOBAL_PARTICLES], yaw))
+        self.weights = np.full(GLOBAL_PARTICLES, 1.0 / GLOBAL_PARTICLES)
+        self.converged = False
+        self.poor_scans = 0
+
+    def predict(self, forward: float, turn: float) -> None:
+        """Odometry step: ``forward`` metres along the heading, then ``turn`` radians."""
+        n = len(self.particles)
+        noisy_forward = forward + self.rng.normal(0.0, 0.02 * abs(forward) + 1e-4, n)
+        noisy_turn = turn + self.rng.normal(0.0, 0.02 * abs(turn) + 0.005 * abs(forward) + 1e-4, n)
+        yaw = self.particles[:, 2]
+        self.particles[:, 0] += noisy_forward * np.cos(yaw)
+        self.particles[:, 1] += noisy_forward * np.sin(yaw)
+        self.particles[:, 2] = wrap(yaw + noisy_turn)
+
+    def correct(self, ranges: np.ndarray, sigma: float = SIGMA_TRACK_M) -> None:
+        """Weigh particles by how well the scan fits, then resample with a little jitter."""
+        expected = self.map.expected(self.particles, SCAN_ANGLES)
+        error = (expected - ranges[None, :]) / sigma
+        likelihood = 0.85 * np.exp(-0.5 * error**2) + 0.15 * math.sqrt(2 * math.pi) * sigma / MAX_RANGE_M
+        log_w = np.log(self.weights + 1e-300) + np.log(likelihood).sum(axis=1) / 3.0
+        log_w -= log_w.max()
+        w = np.exp(log_w)
+        self.weights = w / w.sum()
+        self._score_match(ranges)
+        if 1.0 / float(self.weights @ self.weights) < 0.5 * len(self.weights):
+            self._resample(len(self.weights), sigma * 0.2)
+
+    def _score_match(self, ranges: np.ndarray) -> None:
+        expected = self.map.expected(np.array([self.estimate()]), SCAN_ANGLES)[0]
+        self.match = float(np.mean(np.abs(expected - ranges) < MATCH_TOLERANCE_M))
+        self.poor_scans = self.poor_scans + 1 if self.match < LOST_MATCH else 0
+
+    def _resample(self, count: int, jitter: float) -> None:
+        positions = (self.rng.random() + np.arange(count)) / count
+        index = np.minimum(np.searchsorted(np.cumsum(self.weights), positions), len(self.weights) - 1)
+        self.particles = self.particles[index].copy()
+        self.particles[:, :2] += self.rng.normal(0.0, jitter, (count, 2))
+        self.particles[:, 2] = wrap(self.particles[:, 2] + self.rng.normal(0.0, jitter * 0.3, count))
+        self.weights = np.full(count, 1.0 / count)
+
+    def settle(self) -> bool:
+        """After a localisation sweep: converged if the cloud is tight and the scan fits."""
+        position, heading = self.spread()
+        self.converged = (
+            position < CONVERGED_SPREAD_M and heading < CONVERGED_YAW_SPREAD and self.match >= CONVERGED_MATCH
+        )
+        if len(self.weights) > TRACK_PARTICLES:
+            self._resample(TRACK_PARTICLES, 0.02)
+        return self.converged
+
+    def lose(self) -> None:
+        self.converged = False
+
+    def is_lost(self) -> bool:
+        return self.poor_scans >= 2

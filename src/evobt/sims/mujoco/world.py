@@ -1,0 +1,135 @@
+"""One episode's physics: the model, the robot, its filter, faults and the clock.
+
+Controllers are generators: they set actuator commands and ``yield`` to let one control
+period of physics pass. :meth:`MujocoWorld.run` drives one for at most a tick's worth of
+simulated time. The base only moves while a controller commands it in that period, so a
+halted action leaves the robot standing.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from collections.abc import Callable, Generator
+
+import numpy as np
+
+from evobt.rng import RandomStream
+from evobt.sims.mujoco.faults import FaultInjector
+from evobt.sims.mujoco.lib import load_mujoco
+from evobt.sims.mujoco.localisation import MAX_RANGE_M, SCAN_ANGLES, ParticleFilter, RangeMap
+from evobt.sims.mujoco.robot import HEAD_DOWN_RAD, STRETCHED, Robot
+from evobt.sims.mujoco.scene import CUBE_HALF_M, LAYOUT, TABLE_TOP_M, build_mjcf, pose_yaw
+from evobt.tasks.pickplace import world
+from evobt.tasks.pickplace.faults import FaultLevel
+
+CONTROL_DT = 0.05
+SCAN_PERIOD_S = 0.5
+RANGE_NOISE_M = 0.02
+GOAL_TOLERANCE_M = 0.12
+Controller = Generator[None, None, bool]
+
+
+class MujocoWorld:
+    """State of one episode of one cube layout."""
+
+    def __init__(self, cube_spawns: list[int], faults: FaultLevel, stream: RandomStream) -> None:
+        self.mj = mj = load_mujoco()
+        self.model = mj.MjModel.from_xml_string(build_mjcf(cube_spawns))
+        self.data = mj.MjData(self.model)
+        self.robot = Robot(mj, self.model, self.data)
+        self.rng = np.random.default_rng(stream.next_u64())
+        self.faults = FaultInjector(faults, stream)
+        self.cubes = [int(self.model.body(f"cube{k}").id) for k in range(len(cube_spawns))]
+        self.cube_geoms = [int(self.model.geom(f"cube{k}").id) for k in range(len(cube_spawns))]
+        sx, sy = world.POSES[world.SPAWN]
+        self.robot.set_pose(sx, sy, pose_yaw(world.SPAWN))
+        self.data.qpos[self.robot.qpos["arm_lift"]] = STRETCHED.lift
+        self.data.qpos[self.robot.qpos["arm_reach"]] = STRETCHED.reach
+        self.data.qpos[self.robot.qpos["head_tilt"]] = HEAD_DOWN_RAD
+        mj.mj_forward(self.model, self.data)
+        self.robot.hold_still()
+        ex, ey = world.INITIAL_ESTIMATE
+        self.filter = ParticleFilter(RangeMap(LAYOUT), self.rng, (ex, ey, pose_yaw(world.SPAWN)))
+        self.manipulating = False
+        self.moving = False
+        self.carrying = False
+        self.arm_mode: str | None = "stretch"
+        """The named configuration the arm last reached (the state machine's arm state)."""
+        self.visited = [False, False, False]
+        self.failures: Counter[str] = Counter()
+        self.observer: Callable[[str], None] | None = None
+        self._last_scan = 0.0
+        self._step_physics(0.3)
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    # ----- the clock -----
+
+    def _step_physics(self, seconds: float) -> None:
+        self.mj.mj_step(self.model, self.data, max(1, round(seconds / self.model.opt.timestep)))
+
+    def advance(self) -> None:
+        """One control period: physics, odometry into the filter, and a scan now and then."""
+        x0, y0, yaw0 = self.robot.pose()
+        self._step_physics(CONTROL_DT)
+        self.robot.stop_base()
+        x1, y1, yaw1 = self.robot.pose()
+        forward = (x1 - x0) * math.cos(yaw0) + (y1 - y0) * math.sin(yaw0)
+        turn = math.remainder(yaw1 - yaw0, 2 * math.pi)
+        odometry_forward = forward * (1.0 + self.rng.normal(0.0, 0.01))
+        odometry_turn = turn + self.rng.normal(0.0, 0.002) * (abs(turn) + abs(forward) > 1e-4)
+        self.filter.predict(odometry_forward, odometry_turn)
+        if self.filter.converged and self.time - self._last_scan >= SCAN_PERIOD_S:
+            self._last_scan = self.time
+            self.filter.correct(self.scan())
+
+    def scan(self) -> np.ndarray:
+        ranges = self.robot.range_scan(SCAN_ANGLES, MAX_RANGE_M)
+        return np.minimum(ranges + self.rng.normal(0.0, RANGE_NOISE_M, len(ranges)), MAX_RANGE_M)
+
+    def run(self, controller: Controller, seconds: float) -> bool | None:
+        """Drive ``controller`` for up to ``seconds``; its result, or None if still running."""
+        end = self.time + seconds - 1e-9
+        while self.time < end:
+            try:
+                next(controller)
+            except StopIteration as finished:
+                return bool(finished.value)
+            self.advance()
+        return None
+
+    def notify(self, label: str) -> None:
+        if self.observer is not None:
+            self.observer(label)
+
+    # ----- physical facts the conditions read -----
+
+    def cube_position(self, cube: int) -> np.ndarray:
+        return np.array(self.data.xpos[self.cubes[cube]])
+
+    def held_cube(self) -> int | None:
+        """The cube both finger pads touch, if any."""
+        left, right = self.robot.pads
+        touching: dict[int, set[int]] = {}
+        for contact in self.data.contact[: self.data.ncon]:
+            for pad, other in ((contact.geom1, contact.geom2), (contact.geom2, contact.geom1)):
+                if pad in (left, right) and other in self.cube_geoms:
+                    touching.setdefault(self.cube_geoms.index(other), set()).add(pad)
+        for cube, pads in touching.items():
+            if len(pads) == 2:
+                return cube
+        return None
+
+    def cube_at_goal(self, cube: int) -> bool:
+        if cube >= len(self.cubes):
+            return False
+        position = self.cube_position(cube)
+        gx, gy, _ = world.CUBE_GOAL
+        resting = abs(position[2] - (TABLE_TOP_M + CUBE_HALF_M)) < 0.01
+        return resting and math.hypot(position[0] - gx, position[1] - gy) < GOAL_TOLERANCE_M
+
+    def task_done(self) -> bool:
+        return self.held_cube() is None and all(self.cube_at_goal(k) for k in range(len(self.cubes)))

@@ -1,0 +1,109 @@
+"""The MuJoCo simulator's parts: grasping by friction, faults, localisation, broken trees."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import pytest
+
+pytest.importorskip("mujoco")
+
+from evobt.genome.forms import read_tree  # noqa: E402
+from evobt.rng import RandomStream  # noqa: E402
+from evobt.sims.mujoco import controllers  # noqa: E402
+from evobt.sims.mujoco.episode import mujoco_episode  # noqa: E402
+from evobt.sims.mujoco.robot import FINGER_OPEN_M, HEAD_DOWN_RAD, HEAD_UP_RAD, TUCKED  # noqa: E402
+from evobt.sims.mujoco.scene import CUBE_HALF_M, TABLE_TOP_M, pose_yaw  # noqa: E402
+from evobt.sims.mujoco.world import MujocoWorld  # noqa: E402
+from evobt.tasks.pickplace import world as layout  # noqa: E402
+from evobt.tasks.pickplace.behaviors import VOCABULARY  # noqa: E402
+from evobt.tasks.pickplace.faults import fault_level  # noqa: E402
+
+DETERMINISTIC = fault_level("deterministic")
+FIG1 = "f( task_done? s( localise up f( have_block? s( tuck move_pick0 ) ) down pick move_place place ) )"
+
+
+def finish(w: MujocoWorld, controller) -> bool:
+    result = w.run(controller, 60.0)
+    assert result is not None, "the controller did not finish within a minute"
+    return result
+
+
+def world_at_pick_table(head: float = HEAD_DOWN_RAD) -> MujocoWorld:
+    """A deterministic world with the robot standing at pick table 0, arm tucked."""
+    w = MujocoWorld([0], DETERMINISTIC, RandomStream.for_episode(0, 0))
+    x, y = layout.POSES[layout.PICK_TABLE_0]
+    w.robot.set_pose(x, y, pose_yaw(layout.PICK_TABLE_0))
+    w.data.qpos[w.robot.qpos["head_tilt"]] = head
+    w.data.qpos[w.robot.qpos["arm_lift"]] = TUCKED.lift
+    w.data.qpos[w.robot.qpos["arm_reach"]] = TUCKED.reach
+    w.mj.mj_forward(w.model, w.data)
+    w.robot.hold_still()
+    assert finish(w, controllers.arm_to(w, TUCKED, "tuck"))
+    return w
+
+
+def resting_on_table(w: MujocoWorld) -> bool:
+    return abs(w.cube_position(0)[2] - (TABLE_TOP_M + CUBE_HALF_M)) < 0.01
+
+
+def test_a_grasp_holds_only_by_friction() -> None:
+    w = world_at_pick_table()
+    assert finish(w, controllers.pick(w, slip=False))
+    assert w.held_cube() == 0 and w.cube_position(0)[2] > TABLE_TOP_M + 0.08
+    w.robot.set_fingers(FINGER_OPEN_M)
+    for _ in range(40):
+        w.advance()
+    assert w.held_cube() is None and resting_on_table(w)
+
+
+def test_a_slipping_pick_fails_and_leaves_the_cube_on_the_table() -> None:
+    w = world_at_pick_table()
+    assert not finish(w, controllers.pick(w, slip=True))
+    assert w.held_cube() is None and resting_on_table(w)
+    assert controllers.tucked(w)
+
+
+def test_pick_needs_the_cube_in_the_head_camera_view() -> None:
+    w = world_at_pick_table(head=HEAD_UP_RAD)
+    assert not finish(w, controllers.pick(w, slip=False))
+    assert w.held_cube() is None
+
+
+def test_localisation_converges_near_the_true_pose_and_glare_prevents_it() -> None:
+    w = MujocoWorld([0], fault_level("deterministic"), RandomStream.for_episode(3, 1))
+    assert finish(w, controllers.localise(w, glare=False))
+    x, y, yaw = w.robot.pose()
+    ex, ey, eyaw = w.filter.estimate()
+    assert math.hypot(ex - x, ey - y) < 0.2 and abs(math.remainder(eyaw - yaw, 2 * math.pi)) < 0.1
+    assert not finish(w, controllers.localise(w, glare=True))
+    assert not w.filter.converged
+
+
+@pytest.mark.parametrize(
+    ("tree", "failing_action"),
+    [
+        (FIG1.replace("localise ", ""), "move_pick0"),
+        (FIG1.replace("tuck ", ""), "move_pick0"),
+        (FIG1.replace("down pick move_place place", "pick move_place down place"), "pick"),
+    ],
+    ids=["no-localise", "no-tuck", "no-down-before-pick"],
+)
+def test_trees_missing_a_needed_step_fail_in_physics(tree: str, failing_action: str) -> None:
+    outcome = mujoco_episode(read_tree(tree, VOCABULARY), 1, DETERMINISTIC, RandomStream.for_episode(0, 0))
+    assert not outcome.completed
+    assert outcome.failures.get(failing_action, 0) >= 1
+
+
+def test_the_fig1_tree_completes_with_the_cube_on_the_goal() -> None:
+    outcome = mujoco_episode(read_tree(FIG1, VOCABULARY), 1, DETERMINISTIC, RandomStream.for_episode(0, 1))
+    assert outcome.completed and outcome.failures == {}
+    assert 30.0 < outcome.time < 200.0
+
+
+def test_importing_evobt_and_its_cli_does_not_import_mujoco() -> None:
+    code = "import sys, evobt, evobt.cli; evobt.cli.build_parser(); print('mujoco' in sys.modules)"
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "False"
