@@ -211,6 +211,13 @@ def test_bad_options(options: tuple[str, ...]) -> None:
     assert_user_error(evobt_cli("evaluate", FIG1, *options))
 
 
+def test_tree_argument_that_is_not_utf8() -> None:
+    result = subprocess.run(
+        [sys.executable, "-m", "evobt", "evaluate", b"f( \xff\xfe )"], capture_output=True, text=True, check=False
+    )
+    assert_user_error(result, "token 1", "is not in the vocabulary")
+
+
 def test_tree_and_input_are_exclusive(tmp_path: Path) -> None:
     path = tmp_path / "trees.txt"
     path.write_text(FIG1 + "\n", encoding="utf-8")
