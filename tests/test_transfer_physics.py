@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import math
+import os
 import subprocess
 import sys
 
 import pytest
 
+os.environ.setdefault("MUJOCO_GL", "egl")  # before MuJoCo is first imported
 pytest.importorskip("mujoco")
 
 from evobt.genome.forms import read_tree  # noqa: E402
