@@ -122,6 +122,7 @@ class LearningTiming:
     generations: int
     seconds: float = 0.0
     episodes: int = 0
+    evaluation_seconds: float = 0.0
     skipped: str = ""
 
     @property
@@ -140,9 +141,16 @@ def learning_timing(faults: str, generations: int, engine: str) -> LearningTimin
         config = LearnConfig(scenario=1, faults=faults, generations=generations, seed=SEED)
         settings = PickPlaceSettings.of(config.scenario, config.faults, config.delta)
         vocabulary = pool(config.pool).vocabulary
-        evolution = Evolution(
-            config, vocabulary.conditions, vocabulary.actions, make_scorer(settings, config.seed, engine)
-        )
+        scorer = make_scorer(settings, config.seed, engine)
+        evaluation = [0.0]
+
+        def timed_scorer(genomes: Sequence[Tree], episodes: Sequence[int]) -> tuple[Sequence[float], Sequence[bool]]:
+            begin = time.perf_counter()
+            scores = scorer(genomes, episodes)
+            evaluation[0] += time.perf_counter() - begin
+            return scores
+
+        evolution = Evolution(config, vocabulary.conditions, vocabulary.actions, timed_scorer)
         start = time.perf_counter()
         state = evolution.start(time.perf_counter)
         while not evolution.finished(state):
@@ -150,7 +158,7 @@ def learning_timing(faults: str, generations: int, engine: str) -> LearningTimin
         seconds = time.perf_counter() - start
     except (ImportError, AttributeError, TypeError) as exc:
         return LearningTiming(faults, generations, skipped=f"evobt.gp not usable here ({exc})")
-    return LearningTiming(faults, state.generation + 1, seconds, state.cache.episodes)
+    return LearningTiming(faults, state.generation + 1, seconds, state.cache.episodes, evaluation[0])
 
 
 def learn_process_seconds(faults: str, generations: int, engine: str) -> float | None:

@@ -52,6 +52,9 @@ def rows(results: Results) -> list[tuple[str, ...]]:
             )
         )
         table.append(("  episodes scored in that run", *(f"{learning[level].episodes:,}" for level in LEVELS)))
+        table.append(
+            ("  time spent in evaluation (s)", *(f"{learning[level].evaluation_seconds:.2f}" for level in LEVELS))
+        )
     if results.learn_process_s:
         table.append(
             (
