@@ -237,6 +237,11 @@ def test_token_soup_is_scored_or_refused_never_a_crash() -> None:
     assert refused > 1000
 
 
+def test_no_episodes_is_no_work() -> None:
+    assert fast.FastEvaluator().score(("s(", ")"), PickPlaceSettings(), 0, []) == ([], [])
+    assert fast.score_batch([], PickPlaceSettings(), 0, []) == ([], [])
+
+
 @pytest.mark.parametrize("bad", [("move_pick9",), ("s(", 7, ")"), "up", (SEQUENCE, "up", UP, UP)])
 def test_unknown_tokens_and_strings_are_refused(bad: object) -> None:
     with pytest.raises((ValueError, TypeError)):

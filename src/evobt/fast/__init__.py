@@ -1,7 +1,7 @@
 """The compiled evaluator: the whole pick-and-place episode loop in C, registered as "fast".
 
 It gives the same results as the readable ``reference`` engine, bit for bit (the
-differential tests compare them tree by tree), roughly a hundred times faster. Importing
+differential tests compare them tree by tree), over a hundred times faster. Importing
 this package raises :class:`ImportError` when the extension was not built; evobt then
 runs on ``reference``.
 

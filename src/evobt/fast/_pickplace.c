@@ -721,7 +721,7 @@ static PyObject *score_pairs(PyObject *trees, Py_ssize_t count, int same_tree, i
     double *fitness = NULL;
     int *completed = NULL;
     Scratch scratch = {NULL, NULL, NULL};
-    Py_ssize_t ntrees = same_tree ? 1 : count;
+    Py_ssize_t ntrees = same_tree ? (count > 0) : count; /* no episodes: nothing to compile, as in Python */
     PyObject *episode_seq = PySequence_Fast(episodes, "episodes must be a sequence of ints");
     if (!episode_seq) return NULL;
     if (PySequence_Fast_GET_SIZE(episode_seq) != count) {
