@@ -1,9 +1,9 @@
 """The compiled evaluator against the readable engine: identical results, tree by tree.
 
-Trees come from two generators: random well-formed trees over the whole vocabulary
-(single-child control nodes and lone leaves included) and random edits of the reference
+Trees come from three generators: random well-formed trees over the whole vocabulary
+(single-child control nodes and lone leaves included), random edits of the reference
 solutions, which reach the deep parts of the state machine (picks, places, drops while
-moving, drops by the arm). Every scenario, fault level and delta 0/150 is covered, and
+moving, drops by the arm), and the GP's own operators. Every scenario, fault level and delta 0/150 is covered, and
 results are compared with ==.
 """
 
@@ -135,6 +135,35 @@ def test_edited_solutions_score_identically(chunk: int) -> None:
     rng = random.Random(200 + chunk)
     trees = [edited_tree(rng, SOLUTIONS[k % 4], rng.randint(1, 4)) for k in range(300)]
     _compare(trees, seed=10 + chunk)
+
+
+def gp_sampled_trees(pool_name: str, seed: int, count: int) -> list[Tree]:
+    """Trees as a GP run meets them: random initial trees, then chains of mutations and crossovers."""
+    from evobt.gp.operators import ADD, CHANGE, DELETE, Operators
+    from evobt.tasks.pickplace.pools import pool
+
+    vocabulary = pool(pool_name).vocabulary
+    rng = random.Random(seed)
+    ops = Operators(vocabulary.conditions, vocabulary.actions, rng)
+    population = [ops.random_tree(4) for _ in range(20)]
+    seen: list[Tree] = []
+    while len(seen) < count:
+        if rng.random() < 0.3:
+            pair = ops.crossover(rng.choice(population), rng.choice(population))
+            children = list(pair) if pair else []
+        else:
+            child = ops.mutate(rng.choice(population), rng.choice((CHANGE, ADD, ADD, DELETE)))
+            children = [child] if child else []
+        for child in children:
+            population[rng.randrange(len(population))] = child
+            seen.append(child)
+    return seen[:count]
+
+
+@pytest.mark.parametrize("pool_name", ["scenario1-high-noise", "scenario1-safety", "scenario2", "scenario3"])
+def test_gp_sampled_trees_score_identically(pool_name: str) -> None:
+    pytest.importorskip("evobt.gp.operators")
+    _compare(gp_sampled_trees(pool_name, seed=len(pool_name), count=250), seed=20)
 
 
 @pytest.mark.parametrize(("text", "scenario", "expected"), REFERENCE_TREES)
