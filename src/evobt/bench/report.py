@@ -32,7 +32,12 @@ def rows(results: Results) -> list[tuple[str, ...]]:
                 ratios = (f"{engines[('fast', level)].rate / engines[(other, level)].rate:,.0f}x" for level in LEVELS)
                 table.append((f"fast / {other}", *ratios))
     process = results.process
-    table.append(("`evobt evaluate --input` process: episodes/s", *(_rate(process[level].rate) for level in LEVELS)))
+    table.append(
+        (
+            f"`evobt evaluate --input` process ({results.process_engine}): episodes/s",
+            *(_rate(process[level].rate) for level in LEVELS),
+        )
+    )
     low, high = AUTHORS_EPISODES_PER_S
     table.append(
         (
@@ -105,7 +110,8 @@ def markdown(results: Results, command: str) -> str:
         "- Episodes/s: each engine scores every tree on its own episodes "
         f"({', '.join(f'{name} {count}' for name, count in plan.episodes.items())} per tree), one call per tree "
         f"as `evobt evaluate` makes them, on one core; median of {plan.repeats} repeats, all in the same run.",
-        f"- The process row: `evobt evaluate --input FILE --episodes {plan.process_episodes} --json` over the "
+        f"- The process row: `evobt evaluate --input FILE --episodes {results.process_episodes} --json "
+        f"--engine {results.process_engine}` over the "
         f"same trees, start-up, parsing and output included; median of {plan.process_repeats} processes.",
         "- Authors' code: the paper's implementation (py_trees 0.6) was quoted at 500 to 1200 episodes/s on this "
         "kind of machine; it is not run here.",

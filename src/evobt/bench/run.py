@@ -47,6 +47,12 @@ class Results:
     learning: list[measure.LearningTiming] = field(default_factory=list)
     learn_process_s: dict[str, float] = field(default_factory=dict)
     tree_count: int = 0
+    process_engine: str = "fast"
+    process_episodes: int = 0
+
+    def __post_init__(self) -> None:
+        if not self.process_episodes:
+            self.process_episodes = self.plan.process_episodes
 
 
 def run_benchmark(plan: Plan, progress: Callable[[str], None] = lambda _: None) -> Results:
@@ -63,12 +69,14 @@ def run_benchmark(plan: Plan, progress: Callable[[str], None] = lambda _: None) 
             results.engines[(name, level)] = measure.engine_timing(
                 evaluator, trees, settings, plan.episodes[name], plan.repeats
             )
-    process_engine = "fast" if ("fast", LEVELS[0]) in results.engines else "reference"
+    if ("fast", LEVELS[0]) not in results.engines:
+        results.process_engine = "reference"
+        results.process_episodes = plan.episodes["reference"]
     progress("evobt evaluate processes")
     results.startup_s = measure.startup_seconds(plan.process_repeats)
     for level in LEVELS:
         results.process[level] = measure.process_timing(
-            trees, level, plan.process_episodes, process_engine, plan.process_repeats
+            trees, level, results.process_episodes, results.process_engine, plan.process_repeats
         )
     for level in LEVELS:
         progress(f"learning {level}")
