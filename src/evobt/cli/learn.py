@@ -32,6 +32,9 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", type=Path, help="run folder (default runs/scenarioS-FAULTS-seedN)")
     parser.add_argument("--resume", type=Path, metavar="DIR", help="continue the run in DIR")
     parser.add_argument("--engine", default="auto", help="evaluator (default auto)")
+    parser.add_argument(
+        "--checkpoint-every", type=whole_number(1), default=100, metavar="N", help="checkpoint every N generations"
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
     parser.set_defaults(run=run)
 
@@ -41,12 +44,16 @@ def run(args: argparse.Namespace) -> int:
     if args.resume is not None:
         if given or args.config or args.out:
             raise EvobtError("--resume continues a run as configured; give no other run options")
-        result = resume(args.resume, engine=args.engine, quiet=args.quiet)
+        result = resume(
+            args.resume, engine=args.engine, quiet=args.quiet, checkpoint_generations=args.checkpoint_every
+        )
     else:
         values = load_config_file(args.config) if args.config else {}
         values.update(given)
         config = make_config(values)
-        result = learn(config, args.out, engine=args.engine, quiet=args.quiet)
+        result = learn(
+            config, args.out, engine=args.engine, quiet=args.quiet, checkpoint_generations=args.checkpoint_every
+        )
     if not args.quiet:
         print(f"best fitness {result.best_fitness:.3f}: {result.best_text}")
         print(f"run folder: {result.folder}")

@@ -10,23 +10,13 @@ from pathlib import Path
 from evobt.genome.forms import tree_to_text
 from evobt.genome.tokens import Tree
 from evobt.learn.files import atomic_write_text
+from evobt.stats import wilson_interval
 
 
 @dataclass(frozen=True)
 class CurvePoint:
     episodes: int
     best_fitness: float
-
-
-def wilson_interval(successes: int, trials: int, z: float = 1.959963984540054) -> tuple[float, float]:
-    """95 % Wilson score interval of a success rate."""
-    if trials == 0:
-        return (0.0, 1.0)
-    p = successes / trials
-    denominator = 1 + z * z / trials
-    centre = (p + z * z / (2 * trials)) / denominator
-    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denominator
-    return (max(0.0, centre - half), min(1.0, centre + half))
 
 
 def write_best(path: Path, tree: Tree, fitness: float, generation: int, evaluations: int) -> None:

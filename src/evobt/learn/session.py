@@ -17,7 +17,9 @@ from __future__ import annotations
 import json
 import platform
 import random
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -224,9 +226,11 @@ class LearningSession:
         checkpoint.write_snapshot(self.folder.checkpoints, snapshot)
 
     def run(self, state: EvolutionState) -> RunResult:
+        """Evolve to the end. Ctrl-C is honoured between generations, so the checkpoint
+        it leaves is always that of a whole generation."""
         progress = Progress(self.config.generations, enabled=not self.quiet)
         last_checkpoint = time.monotonic()
-        try:
+        with _DeferredInterrupt() as interrupt:
             while not self.evolution.finished(state):
                 self.evolution.step(state, self._clock)
                 self._after_generation(state)
@@ -236,14 +240,14 @@ class LearningSession:
                     self._checkpoint(state)
                     last_checkpoint = now
                 progress.update(state.generation, state.cache.episodes, self.points[-1].best_fitness)
-        except KeyboardInterrupt:
-            progress.close()
-            self._checkpoint(state)
-            self._write_outputs(state, final=False)
-            meta = self.folder.read_meta()
-            meta.update(status="interrupted", interrupted=_now())
-            self.folder.write_meta(meta)
-            raise
+                if interrupt.requested:
+                    progress.close()
+                    self._checkpoint(state)
+                    self._write_outputs(state, final=False)
+                    meta = self.folder.read_meta()
+                    meta.update(status="interrupted", interrupted=_now())
+                    self.folder.write_meta(meta)
+                    raise KeyboardInterrupt
         progress.update(state.generation, state.cache.episodes, self.points[-1].best_fitness, force=True)
         progress.close()
         self._checkpoint(state)
@@ -277,6 +281,26 @@ class LearningSession:
             "started": _now(),
             "status": status,
         }
+
+
+class _DeferredInterrupt:
+    """Turns SIGINT into a flag while a run is evolving (main thread only)."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous: object = None
+
+    def __enter__(self) -> _DeferredInterrupt:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._request)
+        return self
+
+    def _request(self, signum: int, frame: object) -> None:
+        self.requested = True
+
+    def __exit__(self, *exc: object) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
 
 
 def _now() -> str:
@@ -320,14 +344,28 @@ def learn(
     return session.run(state)
 
 
-def resume(path: Path, *, engine: str = "auto", quiet: bool = False, checkpoint_seconds: float = 10.0) -> RunResult:
+def resume(
+    path: Path,
+    *,
+    engine: str = "auto",
+    quiet: bool = False,
+    checkpoint_generations: int = 100,
+    checkpoint_seconds: float = 10.0,
+) -> RunResult:
     """Continue the run in ``path`` from its newest intact checkpoint."""
     folder = RunFolder(path)
     if not folder.path.is_dir() or not folder.config.exists():
         raise EvobtError(f"{path} is not a run folder (no config.toml)")
     config = make_config(load_config_file(folder.config))
     meta = folder.read_meta()
-    session = LearningSession(config, folder, engine=engine, quiet=quiet, checkpoint_seconds=checkpoint_seconds)
+    session = LearningSession(
+        config,
+        folder,
+        engine=engine,
+        quiet=quiet,
+        checkpoint_generations=checkpoint_generations,
+        checkpoint_seconds=checkpoint_seconds,
+    )
     if meta.get("status") == "finished" and (folder.path / "final.json").exists():
         best = json.loads((folder.path / "best.json").read_text(encoding="utf-8"))
         if not quiet:

@@ -1,0 +1,234 @@
+"""Learning runs: the run folder, reproducibility, resume after SIGKILL and Ctrl-C, bad input."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from evobt.gp.config import make_config
+from evobt.learn import learn, resume
+
+SMALL = {"faults": "stoch3", "generations": 300, "seed": 3, "final_episodes": 50}
+RUN_FILES = {"config.toml", "meta.json", "log.csv", "best.json", "curve.png", "tree.png", "final.json", "checkpoint"}
+
+
+def evobt(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "evobt", *args], capture_output=True, text=True, timeout=timeout, check=False
+    )
+
+
+def log_without_wall(folder: Path) -> list[list[str]]:
+    with open(folder / "log.csv", newline="") as handle:
+        return [row[:-1] for row in csv.reader(handle)]
+
+
+def comparable(folder: Path) -> dict[str, object]:
+    """Everything a run folder holds except wall times."""
+    final = json.loads((folder / "final.json").read_text())
+    snapshot = json.loads((folder / "checkpoint" / "checkpoint.json").read_text())["body"]
+    snapshot.pop("wall_s")
+    return {
+        "files": sorted(path.name for path in folder.iterdir()),
+        "checkpoints": sorted(path.name for path in (folder / "checkpoint").iterdir()),
+        "log": log_without_wall(folder),
+        "best": (folder / "best.json").read_text(),
+        "final": final,
+        "config": (folder / "config.toml").read_text(),
+        "journal": (folder / "checkpoint" / "journal.tsv").read_bytes(),
+        "snapshot": snapshot,
+    }
+
+
+@pytest.fixture(scope="module")
+def reference_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("runs") / "uninterrupted"
+    learn(make_config(SMALL), folder, quiet=True)
+    return folder
+
+
+def test_a_run_folder_holds_every_result_file(reference_run: Path) -> None:
+    assert {path.name for path in reference_run.iterdir()} == RUN_FILES
+    header = (reference_run / "log.csv").read_text().splitlines()[0]
+    assert header == "generation,episodes,best_fitness,mean_fitness,best_length,wall_s"
+    rows = log_without_wall(reference_run)[1:]
+    assert [int(row[0]) for row in rows] == list(range(SMALL["generations"]))
+    episodes = [int(row[1]) for row in rows]
+    assert episodes == sorted(episodes) and episodes[0] == 30
+    best = json.loads((reference_run / "best.json").read_text())
+    assert best["text"] == " ".join(best["tokens"])
+    assert best["fitness"] == pytest.approx(float(rows[-1][2]))
+    final = json.loads((reference_run / "final.json").read_text())
+    low, high = final["success_ci95"]
+    assert final["episodes"] == 50 and low <= final["success_rate"] <= high
+    meta = json.loads((reference_run / "meta.json").read_text())
+    assert meta["status"] == "finished" and meta["seed"] == 3
+    config = make_config(__import__("tomllib").loads((reference_run / "config.toml").read_text()))
+    assert config == make_config(SMALL)
+
+
+def test_same_configuration_and_seed_give_the_same_folder(reference_run: Path, tmp_path: Path) -> None:
+    learn(make_config(SMALL), tmp_path / "again", quiet=True)
+    assert comparable(tmp_path / "again") == comparable(reference_run)
+
+
+def test_another_seed_gives_another_run(reference_run: Path, tmp_path: Path) -> None:
+    learn(make_config({**SMALL, "seed": 4}), tmp_path / "other", quiet=True)
+    assert log_without_wall(tmp_path / "other") != log_without_wall(reference_run)
+
+
+def test_sigkill_at_three_random_moments_then_resume_matches(reference_run: Path, tmp_path: Path) -> None:
+    """The killed runs use the readable engine (slow enough to be caught mid-run); the
+    uninterrupted one the default engine: the folders must still be equal."""
+    folder = tmp_path / "killed"
+    config_file = tmp_path / "small.toml"
+    config_file.write_text('final_episodes = 50\nfaults = "stoch3"\ngenerations = 300\nseed = 3\n')
+    start = ["--config", str(config_file), "--out", str(folder)]
+    again = ["--resume", str(folder)]
+    common = ["--quiet", "--checkpoint-every", "7", "--engine", "reference"]
+    rng = random.Random(42)
+    for attempt in range(3):
+        command = [sys.executable, "-m", "evobt", "learn", *(start if attempt == 0 else again), *common]
+        process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.monotonic() + 60
+        while not (folder / "checkpoint" / "checkpoint.json").exists() and time.monotonic() < deadline:
+            time.sleep(0.02)
+        time.sleep(rng.uniform(0.0, 0.8))
+        process.send_signal(signal.SIGKILL)
+        process.wait()
+    result = evobt("learn", *again, *common)
+    assert result.returncode == 0, result.stderr
+    assert comparable(folder) == comparable(reference_run)
+
+
+def test_ctrl_c_writes_a_checkpoint_and_outputs_then_resume_finishes(reference_run: Path, tmp_path: Path) -> None:
+    folder = tmp_path / "interrupted"
+    config_file = tmp_path / "small.toml"
+    config_file.write_text('final_episodes = 50\nfaults = "stoch3"\ngenerations = 300\nseed = 3\n')
+    process = subprocess.Popen(
+        [sys.executable, "-m", "evobt", "learn", "--config", str(config_file), "--out", str(folder), "--quiet",
+         "--engine", "reference"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 60
+    while not (folder / "checkpoint" / "checkpoint.json").exists() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=60)
+    if process.returncode == 0:
+        pytest.skip("the run finished before the interrupt arrived")
+    assert process.returncode == 130
+    assert "Traceback" not in stderr
+    assert {"best.json", "curve.png", "tree.png", "log.csv"} <= {p.name for p in folder.iterdir()}
+    assert json.loads((folder / "meta.json").read_text())["status"] == "interrupted"
+    result = evobt("learn", "--resume", str(folder), "--quiet")
+    assert result.returncode == 0, result.stderr
+    assert comparable(folder) == comparable(reference_run)
+
+
+def test_resuming_says_which_checkpoint_and_survives_a_corrupt_newest(tmp_path: Path) -> None:
+    folder = tmp_path / "run"
+    result = evobt("learn", "--faults", "deterministic", "--generations", "60", "--out", str(folder), "--quiet",
+                   "--checkpoint-every", "10")
+    assert result.returncode == 0, result.stderr
+    meta = json.loads((folder / "meta.json").read_text())
+    meta["status"] = "interrupted"
+    (folder / "meta.json").write_text(json.dumps(meta))
+    snapshot = folder / "checkpoint" / "checkpoint.json"
+    previous = folder / "checkpoint" / "checkpoint.prev.json"
+    previous.write_bytes(snapshot.read_bytes())
+    snapshot.write_bytes(snapshot.read_bytes()[:-40])
+    result = evobt("learn", "--resume", str(folder))
+    assert result.returncode == 0, result.stderr
+    assert "checkpoint.prev.json" in result.stderr
+    assert len((folder / "log.csv").read_text().splitlines()) == 61
+
+
+def test_resume_of_a_folder_that_is_not_a_run(tmp_path: Path) -> None:
+    result = evobt("learn", "--resume", str(tmp_path))
+    assert result.returncode == 2
+    assert result.stderr.startswith("error:") and len(result.stderr.strip().splitlines()) == 1
+
+
+def test_resume_with_every_checkpoint_corrupt_leaves_the_folder_untouched(tmp_path: Path) -> None:
+    folder = tmp_path / "run"
+    result = evobt("learn", "--faults", "deterministic", "--generations", "30", "--out", str(folder), "--quiet")
+    assert result.returncode == 0
+    meta = json.loads((folder / "meta.json").read_text())
+    meta["status"] = "interrupted"
+    (folder / "meta.json").write_text(json.dumps(meta))
+    (folder / "checkpoint" / "checkpoint.json").write_text("{not json")
+    before = {p: p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+    result = evobt("learn", "--resume", str(folder))
+    assert result.returncode == 2
+    assert "no usable checkpoint" in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    assert {p: p.read_bytes() for p in folder.rglob("*") if p.is_file()} == before
+
+
+@pytest.mark.parametrize(
+    ("content", "expected"),
+    [
+        ("populaton = 30\n", "did you mean 'population'"),
+        ("p_add = 1.7\n", "outside [0, 1]"),
+        ("population = 3\n", "population must be at least 4"),
+        ("crossover_fraction = 0.7\nmutation_fraction = 0.6\n", "crossover_fraction + mutation_fraction"),
+        ('pool = "nowhere"\n', "unknown pool"),
+        ('faults = "stoch9"\n', "unknown fault level"),
+        ("p_add = 0.5\n", "p_change + p_add + p_delete"),
+        ('generations = "many"\n', "generations must be a whole number"),
+        ("[table]\nx = 1\n", "flat table"),
+        ("generations = \n", "not valid TOML"),
+    ],
+)
+def test_bad_configuration_is_one_line_exit_2_before_any_work(tmp_path: Path, content: str, expected: str) -> None:
+    config_file = tmp_path / "bad.toml"
+    config_file.write_text(content)
+    out = tmp_path / "out"
+    result = evobt("learn", "--config", str(config_file), "--out", str(out))
+    assert result.returncode == 2
+    assert expected in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("flags", [["--population", "2"], ["--generations", "0"], ["--faults", "x"], ["--seed", "-1"]])
+def test_bad_flags_are_one_line_exit_2(tmp_path: Path, flags: list[str]) -> None:
+    result = evobt("learn", *flags, "--out", str(tmp_path / "out"))
+    assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1
+
+
+def test_an_existing_run_is_not_overwritten(reference_run: Path) -> None:
+    result = evobt("learn", "--out", str(reference_run))
+    assert result.returncode == 2 and "--resume" in result.stderr
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root can write anywhere")
+def test_an_unwritable_folder_is_reported_at_once(tmp_path: Path) -> None:
+    locked = tmp_path / "locked"
+    locked.mkdir(mode=0o500)
+    result = evobt("learn", "--generations", "5", "--out", str(locked / "run"))
+    assert result.returncode == 2 and "cannot" in result.stderr
+
+
+def test_a_file_in_place_of_the_folder_is_reported_at_once(tmp_path: Path) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    result = evobt("learn", "--generations", "5", "--out", str(blocker / "run"))
+    assert result.returncode == 2 and result.stderr.startswith("error: cannot create")
+
+
+def test_resuming_a_finished_run_changes_nothing(reference_run: Path) -> None:
+    before = {p: p.read_bytes() for p in reference_run.rglob("*") if p.is_file()}
+    result = resume(reference_run, quiet=True)
+    assert result.finished
+    assert {p: p.read_bytes() for p in reference_run.rglob("*") if p.is_file()} == before
