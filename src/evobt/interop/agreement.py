@@ -76,7 +76,7 @@ def random_trees(count: int, seed: int, pools: Sequence[str] = ("scenario1", "sc
 
 
 def mutated_trees(bases: Sequence[Tree], count: int, seed: int, vocabulary: Vocabulary) -> list[Tree]:
-    """``count`` near-copies of good trees: one to three leaves replaced, dropped or added.
+    """``count`` near-copies of good trees: one or two leaves replaced, dropped or added.
 
     Random trees almost never finish the task; these mostly do, or nearly do, so the
     comparison also covers trees that pick, carry and place.
@@ -85,7 +85,7 @@ def mutated_trees(bases: Sequence[Tree], count: int, seed: int, vocabulary: Voca
     result: list[Tree] = []
     while len(result) < count:
         tokens = list(rng.choice(bases))
-        for _ in range(rng.randint(1, 3)):
+        for _ in range(rng.choice((1, 1, 2))):
             leaves = [index for index, token in enumerate(tokens) if token not in (SEQUENCE, FALLBACK, UP)]
             where = rng.choice(leaves)
             change = rng.random()
