@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from evobt.engine import EpisodeLimits, Fallback, Leaf, Sequence, Status, build_tree, run_episode
 from evobt.engine.nodes import ControlNode
@@ -294,3 +296,39 @@ def test_the_limits_can_be_changed() -> None:
     assert run_episode(leaf(R), limits) == 7
     assert run_episode(leaf(F), limits) == 2
     assert run_episode(leaf(S), limits) == 3
+
+
+# ----- properties -----
+
+STATUS_SCRIPTS = st.lists(st.sampled_from([S, F, R]), min_size=1, max_size=6)
+
+
+def _random_tree(draw: st.DrawFn, depth: int = 0) -> Leaf | ControlNode:
+    if depth >= 3 or draw(st.booleans()):
+        return Leaf(Scripted(*draw(STATUS_SCRIPTS)))
+    kind = draw(st.sampled_from([Sequence, Fallback]))
+    return kind([_random_tree(draw, depth + 1) for _ in range(draw(st.integers(1, 4)))])
+
+
+random_trees = st.composite(_random_tree)
+
+
+def _control_nodes(node: Leaf | ControlNode) -> list[ControlNode]:
+    if isinstance(node, Leaf):
+        return []
+    found = [node]
+    for child in node.children:
+        found.extend(_control_nodes(child))
+    return found
+
+
+@settings(max_examples=200)
+@given(random_trees(), st.integers(1, 8))
+def test_after_every_tick_nothing_after_the_deciding_child_is_left_active(root, ticks: int) -> None:
+    for _ in range(ticks):
+        root.tick()
+        for node in _control_nodes(root):
+            if node.status == INVALID or node.previous is None:
+                continue
+            position = next(i for i, child in enumerate(node.children) if child is node.previous)
+            assert all(child.status == INVALID for child in node.children[position + 1 :])

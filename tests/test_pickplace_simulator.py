@@ -10,9 +10,11 @@ from __future__ import annotations
 import math
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from evobt.engine import Leaf, Status
-from evobt.genome import read_tree
+from evobt.genome import read_tree, tree_length
 from evobt.rng import RandomStream
 from evobt.tasks.pickplace import world as geo
 from evobt.tasks.pickplace.behaviors import VOCABULARY, make_behavior
@@ -1047,3 +1049,37 @@ def test_custom_fault_levels_are_checked() -> None:
         FaultLevel("bad", drop=1.5)
     with pytest.raises(ValueError):
         FaultLevel("bad", lost=float("nan"))
+
+
+# ----- properties over random trees -----
+
+
+def _node(kind: str, children: list[tuple[str, ...]]) -> tuple[str, ...]:
+    return (kind, *(token for child in children for token in child), ")")
+
+
+RANDOM_TREES = st.recursive(
+    st.sampled_from(VOCABULARY.leaves).map(lambda leaf: (leaf,)),
+    lambda children: st.builds(_node, st.sampled_from(["s(", "f("]), st.lists(children, min_size=1, max_size=5)),
+    max_leaves=25,
+)
+
+
+@settings(max_examples=150, deadline=None)
+@given(RANDOM_TREES, st.sampled_from([(0,), (1,), (2,), (0, 1, 2)]), st.sampled_from(sorted(FAULT_LEVELS)))
+def test_any_tree_plays_a_consistent_episode(tree: tuple[str, ...], layout: tuple[int, ...], level: str) -> None:
+    faults = FAULT_LEVELS[level]
+    w, ticks = play(tree, list(layout), faults, RandomStream.for_episode(11, 2))
+    assert 1 <= ticks <= 60
+    assert w.time >= 0.0 and w.failure_sum >= 0.0
+    # the feedback was refreshed after the last change of any cube or of the robot's pose
+    for index, cube in enumerate(w.cubes):
+        assert w.goal_distance[index] == pytest.approx(math.dist(cube, geo.CUBE_GOAL))
+        assert w.robot_cube_distance[index] == pytest.approx(dist((w.x, w.y), (cube[0], cube[1])))
+    if w.held != NO_CUBE:
+        assert w.arm == ARM_PICK
+    length = tree_length(tree)
+    cost = episode_cost(w, length, 150.0)
+    assert math.isfinite(cost) and cost >= 0.5 * length
+    again, _ = play(tree, list(layout), faults, RandomStream.for_episode(11, 2))
+    assert episode_cost(again, length, 150.0) == cost
