@@ -71,6 +71,15 @@ def engine_timing(
     return Timing(len(trees) * episodes_per_tree, median_time(score_all, repeats), repeats)
 
 
+def batch_timing(trees: Sequence[Tree], settings: PickPlaceSettings, episodes_per_tree: int, repeats: int) -> Timing:
+    """The same pairs in one ``evobt.fast.score_batch`` call, as the learning loop asks."""
+    from evobt.fast import score_batch
+
+    pairs = [tree for tree in trees for _ in range(episodes_per_tree)]
+    episodes = list(range(episodes_per_tree)) * len(trees)
+    return Timing(len(pairs), median_time(lambda: score_batch(pairs, settings, SEED, episodes), repeats), repeats)
+
+
 def evobt_command() -> list[str]:
     """How to start ``evobt`` as a user does: its script beside this Python, else ``python -m evobt``."""
     script = Path(sys.executable).with_name("evobt")

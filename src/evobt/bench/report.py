@@ -26,6 +26,9 @@ def rows(results: Results) -> list[tuple[str, ...]]:
             table.append((f"{name}: episodes/s", *("not installed" for _ in LEVELS)))
             continue
         table.append((f"{name}: episodes/s", *(_rate(engines[(name, level)].rate) for level in LEVELS)))
+        if name == "fast":
+            batch = results.batch
+            table.append(("  the same pairs in one score_batch call", *(_rate(batch[lv].rate) for lv in LEVELS)))
     if ("fast", LEVELS[0]) in engines:
         for other in ENGINES[1:]:
             if (other, LEVELS[0]) in engines:
@@ -109,7 +112,8 @@ def markdown(results: Results, command: str) -> str:
         "scenario-1 pool (structural rules of spec section 1, fixed seed) plus the Fig. 1 tree.",
         "- Episodes/s: each engine scores every tree on its own episodes "
         f"({', '.join(f'{name} {count}' for name, count in plan.episodes.items())} per tree), one call per tree "
-        f"as `evobt evaluate` makes them, on one core; median of {plan.repeats} repeats, all in the same run.",
+        f"as `evobt evaluate` makes them, on one core; median of {plan.repeats} repeats, all in the same run. "
+        "The score_batch row scores the same (tree, episode) pairs in a single call, as the learning loop does.",
         f"- The process row: `evobt evaluate --input FILE --episodes {results.process_episodes} --json "
         f"--engine {results.process_engine}` over the "
         f"same trees, start-up, parsing and output included; median of {plan.process_repeats} processes.",

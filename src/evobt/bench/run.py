@@ -42,6 +42,7 @@ class Results:
     plan: Plan
     engines: dict[tuple[str, str], measure.Timing] = field(default_factory=dict)
     missing: list[str] = field(default_factory=list)
+    batch: dict[str, measure.Timing] = field(default_factory=dict)
     process: dict[str, measure.Timing] = field(default_factory=dict)
     startup_s: float = 0.0
     learning: list[measure.LearningTiming] = field(default_factory=list)
@@ -69,6 +70,8 @@ def run_benchmark(plan: Plan, progress: Callable[[str], None] = lambda _: None) 
             results.engines[(name, level)] = measure.engine_timing(
                 evaluator, trees, settings, plan.episodes[name], plan.repeats
             )
+            if name == "fast":
+                results.batch[level] = measure.batch_timing(trees, settings, plan.episodes[name], plan.repeats)
     if ("fast", LEVELS[0]) not in results.engines:
         results.process_engine = "reference"
         results.process_episodes = plan.episodes["reference"]
