@@ -1,9 +1,11 @@
 """A tidy top-down layout of a tree, in pixels, for drawing without Graphviz.
 
-Each subtree gets a horizontal span as wide as its node or as its children side by
-side, whichever is wider; children sit left to right in tick order, centred in their
-parent's span, and a parent sits over the middle of its first and last child. Rows are
-the depths. Nothing overlaps, and a tree of any depth is laid out without recursion.
+Subtrees are packed side by side as close as their contours allow (the idea of
+Reingold and Tilford): for each depth below a node, the leftmost and rightmost extent
+of its subtree is known, and each next child is moved just far enough right that no
+row of it comes closer than a gap to the children before it. A parent sits centred over
+its first and last child; rows are the depths. Nothing overlaps, children keep their
+tick order, and it runs without recursion, so a tree of any depth can be laid out.
 """
 
 from __future__ import annotations
@@ -68,33 +70,47 @@ def layout(tree: Sequence[str], text_width: TextWidth) -> Layout:
         CONTROL_WIDTH if style_of(node).shape == "box" else text_width(label_of(node)) + LEAF_PADDING
         for node in order
     ]
-    # Spans bottom-up: in prefix order every child comes after its parent.
-    spans = list(widths)
+    # Bottom-up (in prefix order every child comes after its parent): each child's offset
+    # from its parent's centre, and each subtree's contour, per depth (left, right) relative
+    # to its own centre.
+    offsets = [0.0] * len(order)
+    contours: list[list[tuple[float, float]] | None] = [None] * len(order)
     for index in range(len(order) - 1, -1, -1):
+        own = (-widths[index] / 2, widths[index] / 2)
         kids = children[index]
-        if kids:
-            row = sum(spans[k] for k in kids) + SIBLING_GAP * (len(kids) - 1)
-            spans[index] = max(widths[index], row)
-    # Left edges top-down.
-    lefts = [MARGIN] * len(order)
-    for index in range(len(order)):
-        kids = children[index]
-        if kids:
-            row = sum(spans[k] for k in kids) + SIBLING_GAP * (len(kids) - 1)
-            left = lefts[index] + (spans[index] - row) / 2
-            for k in kids:
-                lefts[k] = left
-                left += spans[k] + SIBLING_GAP
-    # Centres bottom-up.
+        if not kids:
+            contours[index] = [own]
+            continue
+        merged: list[tuple[float, float]] = []
+        positions: list[float] = []
+        for k in kids:
+            contour = contours[k]
+            assert contour is not None
+            shift = 0.0
+            if merged:
+                shift = max(merged[d][1] + SIBLING_GAP - contour[d][0] for d in range(min(len(merged), len(contour))))
+            positions.append(shift)
+            for d, (left, right) in enumerate(contour):
+                if d < len(merged):
+                    merged[d] = (min(merged[d][0], left + shift), max(merged[d][1], right + shift))
+                else:
+                    merged.append((left + shift, right + shift))
+            contours[k] = None  # no longer needed
+        centre = (positions[0] + positions[-1]) / 2
+        for k, position in zip(kids, positions, strict=True):
+            offsets[k] = position - centre
+        contours[index] = [own] + [(left - centre, right - centre) for left, right in merged]
+    # Top-down: absolute centres.
     centres = [0.0] * len(order)
-    for index in range(len(order) - 1, -1, -1):
-        kids = children[index]
-        half = widths[index] / 2
-        if kids:
-            middle = (centres[kids[0]] + centres[kids[-1]]) / 2
-            centres[index] = min(max(middle, lefts[index] + half), lefts[index] + spans[index] - half)
-        else:
-            centres[index] = lefts[index] + spans[index] / 2
+    for index in range(1, len(order)):
+        parent = parents[index]
+        assert parent is not None
+        centres[index] = centres[parent] + offsets[index]
+    root_contour = contours[0]
+    assert root_contour is not None
+    leftmost = min(left for left, _right in root_contour)
+    rightmost = max(right for _left, right in root_contour)
+    centres = [centre - leftmost + MARGIN for centre in centres]
 
     row_height = NODE_HEIGHT + ROW_GAP
     placed = [
@@ -103,4 +119,4 @@ def layout(tree: Sequence[str], text_width: TextWidth) -> Layout:
         for i, node in enumerate(order)
     ]  # fmt: skip
     height = 2 * MARGIN + (max(depths) + 1) * row_height - ROW_GAP
-    return Layout(placed, spans[0] + 2 * MARGIN, height)
+    return Layout(placed, rightmost - leftmost + 2 * MARGIN, height)

@@ -169,13 +169,14 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--faults", default="stoch3")
     parser.add_argument("--scenario", type=int, default=1)
+    parser.add_argument("--delta", type=float, default=0.0)
     args = parser.parse_args(argv)
     if args.set == "random":
         trees = random_trees(args.trees, args.seed)
     else:
         bases = [tuple(text.split()) for text, scenario in REFERENCE_SOLUTIONS if scenario == args.scenario]
         trees = mutated_trees(bases, args.trees, args.seed, pool(f"scenario{args.scenario}").vocabulary)
-    settings = PickPlaceSettings.of(args.scenario, args.faults)
+    settings = PickPlaceSettings.of(args.scenario, args.faults, args.delta)
     print(json.dumps(measure(trees, args.engine, settings, args.seed, args.episodes).summary()))
 
 
