@@ -99,8 +99,18 @@ def test_trees_missing_a_needed_step_fail_in_physics(tree: str, failing_action: 
     assert outcome.failures.get(failing_action, 0) >= 1
 
 
-def test_the_fig1_tree_completes_with_the_cube_on_the_goal() -> None:
-    outcome = mujoco_episode(read_tree(FIG1, VOCABULARY), 1, DETERMINISTIC, RandomStream.for_episode(0, 1))
+@pytest.mark.parametrize(
+    "tree",
+    [
+        FIG1,
+        "f( task_done? s( f( have_block? s( localise up tuck move_pick0 down pick ) ) up move_place down place ) )",
+    ],
+    ids=["fig1", "have-block-guards-the-pick"],
+)
+def test_solutions_complete_with_the_cube_on_the_goal(tree: str) -> None:
+    """The second tree checks have_block? on every tick of the pick: the cube only counts as
+    held once it is lifted, so the pick is not cut short when the fingers first touch it."""
+    outcome = mujoco_episode(read_tree(tree, VOCABULARY), 1, DETERMINISTIC, RandomStream.for_episode(0, 1))
     assert outcome.completed and outcome.failures == {}
     assert 30.0 < outcome.time < 200.0
 

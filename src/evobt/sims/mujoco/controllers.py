@@ -86,7 +86,7 @@ def _arm_path(world: MujocoWorld, target: ArmPose) -> Controller:
 def arm_to(world: MujocoWorld, target: ArmPose, name: str) -> Controller:
     """An arm configuration: the gripper opens first (so a held cube is let go), then a joint-space path."""
     world.robot.set_fingers(FINGER_OPEN_M)
-    world.carrying = False
+    world.grasped = None
     world.arm_mode = None
     for _ in periods(0.3):
         yield
@@ -115,7 +115,7 @@ def localise(world: MujocoWorld, glare: bool) -> Controller:
 
 def _ready_to_move(world: MujocoWorld) -> bool:
     head_up = world.robot.joint("head_tilt") < 0.2
-    return head_up and (tucked(world) or (world.carrying and world.held_cube() is not None))
+    return head_up and (tucked(world) or world.held_cube() is not None)
 
 
 def navigate(world: MujocoWorld, target: tuple[float, float], yaw: float, faults: MoveFaults) -> Controller:
@@ -141,7 +141,7 @@ def navigate(world: MujocoWorld, target: tuple[float, float], yaw: float, faults
         robot.set_fingers(FINGER_OPEN_M)
         for _ in periods(0.6):
             yield
-        world.carrying = False
+        world.grasped = None
         return False
     deadline = world.time + 3.0 * length / SPEED + 20.0
     lost_pending = faults.lost
@@ -243,10 +243,10 @@ def pick(world: MujocoWorld, slip: bool) -> Controller:
     for _ in periods(0.4):
         yield
     lifted = world.cube_position(cube)[2] > TABLE_TOP_M + CUBE_HALF_M + LIFT_M / 2
-    held = lifted and world.held_cube() == cube
+    held = lifted and world.pinched_cube() == cube
     robot.set_grip_force(GRIP_FORCE_N)
     if held:
-        world.carrying = True
+        world.grasped = cube
         world.arm_mode = "pick"
         return True
     robot.set_fingers(FINGER_OPEN_M)
@@ -270,7 +270,7 @@ def place(world: MujocoWorld, jam: bool) -> Controller:
     """Lower the held cube onto the surface below, open, back away; fails if nothing is below."""
     robot = world.robot
     cube = world.held_cube()
-    if cube is None or not world.carrying or robot.joint("head_tilt") < HEAD_DOWN_RAD - 0.1:
+    if cube is None or robot.joint("head_tilt") < HEAD_DOWN_RAD - 0.1:
         yield
         return False
     drop = _surface_below(world, cube)
@@ -283,10 +283,10 @@ def place(world: MujocoWorld, jam: bool) -> Controller:
         robot.set_fingers(FINGER_OPEN_M)
     for _ in periods(0.6):
         yield
-    if world.held_cube() is not None:
+    if world.pinched_cube() is not None:
         yield from _arm_path(world, arm)
         return False
-    world.carrying = False
+    world.grasped = None
     world.arm_mode = "place"
     lowered = robot.arm()
     yield from _arm_path(world, ArmPose(lowered.lift + 0.06, lowered.reach))

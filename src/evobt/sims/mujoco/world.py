@@ -53,7 +53,8 @@ class MujocoWorld:
         self.filter = ParticleFilter(RangeMap(LAYOUT), self.rng, (ex, ey, pose_yaw(world.SPAWN)))
         self.manipulating = False
         self.moving = False
-        self.carrying = False
+        self.grasped: int | None = None
+        """The cube a pick lifted off its support; it stays held while both pads touch it."""
         self.arm_mode: str | None = "stretch"
         """The named configuration the arm last reached (the state machine's arm state)."""
         self.visited = [False, False, False]
@@ -110,7 +111,7 @@ class MujocoWorld:
     def cube_position(self, cube: int) -> np.ndarray:
         return np.array(self.data.xpos[self.cubes[cube]])
 
-    def held_cube(self) -> int | None:
+    def pinched_cube(self) -> int | None:
         """The cube both finger pads touch, if any."""
         left, right = self.robot.pads
         touching: dict[int, set[int]] = {}
@@ -122,6 +123,13 @@ class MujocoWorld:
             if len(pads) == 2:
                 return cube
         return None
+
+    def held_cube(self) -> int | None:
+        """The grasped cube while the pads still pinch it: a grasp is established by lifting, and
+        lost as soon as the cube slips out."""
+        if self.grasped is None or self.pinched_cube() != self.grasped:
+            return None
+        return self.grasped
 
     def cube_at_goal(self, cube: int) -> bool:
         if cube >= len(self.cubes):
