@@ -1,0 +1,51 @@
+"""``evobt experiment``: the paper's experiments, many runs in parallel, with a report."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from evobt.cli.options import whole_number
+from evobt.errors import EvobtError
+from evobt.experiments import EXPERIMENTS, experiment, run_experiment
+from evobt.rng import MAX_SEED
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser("experiment", help="run one of the paper's experiments", description=__doc__)
+    parser.add_argument("name", choices=tuple(EXPERIMENTS), help="which experiment")
+    parser.add_argument("--runs", type=whole_number(1, 1000), default=10, help="runs per condition (default 10)")
+    parser.add_argument("--generations", type=whole_number(1), default=8000, help="generations (default 8000)")
+    parser.add_argument("--jobs", type=whole_number(1, 1024), default=os.cpu_count() or 1, help="parallel runs")
+    parser.add_argument("--executor", choices=("local", "ray"), default="local", help="where runs run")
+    parser.add_argument("--ray-address", help="join this Ray cluster (default: start a local instance)")
+    parser.add_argument("--seed", type=whole_number(0, MAX_SEED), default=0, help="experiment seed (default 0)")
+    parser.add_argument("--final-episodes", type=whole_number(1), default=1000, help="episodes re-scoring best trees")
+    parser.add_argument("--out", type=Path, help="experiment folder (default experiments/NAME)")
+    parser.add_argument("--quiet", action="store_true", help="no progress display")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.ray_address and args.executor != "ray":
+        raise EvobtError("--ray-address goes with --executor ray")
+    folder = args.out or Path("experiments") / args.name
+    result = run_experiment(
+        experiment(args.name),
+        folder,
+        runs=args.runs,
+        generations=args.generations,
+        seed=args.seed,
+        jobs=args.jobs,
+        executor=args.executor,
+        ray_address=args.ray_address,
+        final_episodes=args.final_episodes,
+        quiet=args.quiet,
+    )
+    for failure in result.failures:
+        print(f"error: run {failure.condition}/run-{failure.index} failed: {failure.error}", file=sys.stderr)
+    if not args.quiet:
+        print(f"report: {folder / 'summary.md'}")
+    return 1 if result.failures else 0

@@ -1,0 +1,89 @@
+"""What each experiment compares: its conditions, as configuration overrides.
+
+Every run of an experiment is a learning run whose seed is derived from the experiment
+seed, the condition's name and the run's index, so a run's result never depends on
+which executor ran it, on how many jobs ran at once, or on the order they finished.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+from typing import Any
+
+from evobt.errors import EvobtError
+from evobt.rng import MAX_SEED
+from evobt.tasks.pickplace.pools import pool
+
+
+@dataclass(frozen=True)
+class Condition:
+    name: str
+    label: str
+    overrides: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A set of conditions learnt side by side, with what the report measures."""
+
+    name: str
+    title: str
+    conditions: tuple[Condition, ...]
+    threshold: float
+    """Fitness a run must reach for 'episodes to threshold' (stated in the report)."""
+
+
+def run_seed(experiment_seed: int, condition: str, index: int) -> int:
+    digest = hashlib.sha256(f"{experiment_seed}/{condition}/{index}".encode()).digest()
+    return int.from_bytes(digest[:8], "big") & MAX_SEED
+
+
+def _extra_behaviours(pool_name: str) -> int:
+    return len(pool(pool_name).leaves) - len(pool("scenario1").leaves)
+
+
+def _noise_conditions() -> tuple[Condition, ...]:
+    conditions = []
+    for name, pool_name in (("necessary", "scenario1"), ("low-noise", "scenario1-low-noise"),
+                            ("high-noise", "scenario1-high-noise")):
+        extra = _extra_behaviours(pool_name)
+        label = "necessary behaviors" if extra == 0 else f"+{extra} non-essential behaviors"
+        conditions.append(Condition(name, label, {"faults": "stoch3", "pool": pool_name}))
+    return tuple(conditions)
+
+
+EXPERIMENTS: dict[str, Experiment] = {
+    "faults": Experiment(
+        "faults",
+        "Impact of the failure probabilities (scenario 1)",
+        tuple(
+            Condition(level, level, {"faults": level})
+            for level in ("deterministic", "stoch1", "stoch2", "stoch3", "stoch4")
+        ),
+        threshold=-100.0,
+    ),
+    "noise": Experiment("noise", "Effect of non-essential behaviors (scenario 1, stoch3)", _noise_conditions(), -100.0),
+    "safety": Experiment(
+        "safety",
+        "Impact of the failure cost on the fitness (scenario 1, safety level)",
+        (
+            Condition("delta0", "delta 0 (risky path)", {"faults": "safety", "delta": 0.0}),
+            Condition("delta150", "delta 150 (safe path)", {"faults": "safety", "delta": 150.0}),
+        ),
+        threshold=-200.0,
+    ),
+    "scenarios": Experiment(
+        "scenarios",
+        "Learning tasks of increasing difficulty (stoch3)",
+        tuple(Condition(f"scenario{k}", f"scenario {k}", {"scenario": k, "faults": "stoch3"}) for k in (1, 2, 3)),
+        threshold=-100.0,
+    ),
+}
+
+
+def experiment(name: str) -> Experiment:
+    try:
+        return EXPERIMENTS[name]
+    except KeyError:
+        raise EvobtError(f"unknown experiment {name!r}; known: {', '.join(EXPERIMENTS)}") from None

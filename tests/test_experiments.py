@@ -1,0 +1,96 @@
+"""Experiments: same results whatever the executor and job count, resume, failures reported."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from evobt.experiments import experiment, run_experiment
+from evobt.experiments.definitions import EXPERIMENTS, run_seed
+
+TINY = {"runs": 2, "generations": 25, "final_episodes": 20, "quiet": True}
+
+
+def results(folder: Path) -> dict[str, str]:
+    """The report files and every run's results, wall times aside."""
+    found = {name: (folder / name).read_text() for name in ("curves.csv", "summary.md")}
+    for best in sorted(folder.glob("*/run-*/best.json")):
+        found[str(best.relative_to(folder))] = best.read_text()
+        final = best.with_name("final.json")
+        found[str(final.relative_to(folder))] = final.read_text()
+    return found
+
+
+@pytest.fixture(scope="module")
+def one_job(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("exp") / "jobs1"
+    result = run_experiment(experiment("safety"), folder, jobs=1, **TINY)
+    assert not result.failures
+    return folder
+
+
+def test_an_experiment_writes_runs_curves_figure_and_summary(one_job: Path) -> None:
+    for condition in ("delta0", "delta150"):
+        for index in (1, 2):
+            assert (one_job / condition / f"run-{index}" / "final.json").exists()
+    assert (one_job / "curves.png").stat().st_size > 1000 and (one_job / "curves.svg").exists()
+    rows = (one_job / "curves.csv").read_text().splitlines()
+    assert rows[0] == "condition,run,episodes,best_fitness" and len(rows) == 1 + 4 * 25
+    summary = (one_job / "summary.md").read_text()
+    assert "delta 150" in summary and "use safe moves" in summary
+
+
+def test_two_jobs_give_the_same_results(one_job: Path, tmp_path: Path) -> None:
+    run_experiment(experiment("safety"), tmp_path / "jobs2", jobs=2, **TINY)
+    assert results(tmp_path / "jobs2") == results(one_job)
+
+
+def test_ray_gives_the_same_results(one_job: Path, tmp_path: Path) -> None:
+    pytest.importorskip("ray")
+    run_experiment(experiment("safety"), tmp_path / "ray", jobs=2, executor="ray", **TINY)
+    assert results(tmp_path / "ray") == results(one_job)
+
+
+def test_running_again_keeps_finished_runs(one_job: Path) -> None:
+    stamps = {path: path.stat().st_mtime_ns for path in one_job.glob("*/run-*/final.json")}
+    run_experiment(experiment("safety"), one_job, jobs=2, **TINY)
+    assert {path: path.stat().st_mtime_ns for path in one_job.glob("*/run-*/final.json")} == stamps
+
+
+def test_other_settings_in_the_same_folder_are_refused(one_job: Path) -> None:
+    result = subprocess.run(
+        [sys.executable, "-m", "evobt", "experiment", "safety", "--runs", "3", "--generations", "25",
+         "--out", str(one_job)],
+        capture_output=True, text=True, check=False,
+    )
+    assert result.returncode == 2 and "other settings" in result.stderr
+
+
+def test_a_failing_run_is_reported_and_the_others_finish(tmp_path: Path) -> None:
+    folder = tmp_path / "exp"
+    (folder / "delta0").mkdir(parents=True)
+    (folder / "delta0" / "run-1").write_text("a file where a run folder should be")
+    result = subprocess.run(
+        [sys.executable, "-m", "evobt", "experiment", "safety", "--runs", "2", "--generations", "10",
+         "--final-episodes", "10", "--jobs", "2", "--quiet", "--out", str(folder)],
+        capture_output=True, text=True, check=False,
+    )
+    assert result.returncode == 1
+    assert "delta0/run-1 failed" in result.stderr and "Traceback" not in result.stderr
+    assert (folder / "delta150" / "run-2" / "final.json").exists()
+    assert (folder / "summary.md").exists()
+
+
+def test_run_seeds_depend_on_condition_and_index_only() -> None:
+    seeds = {run_seed(0, condition.name, index) for e in EXPERIMENTS.values() for condition in e.conditions
+             for index in range(1, 11)}
+    assert len(seeds) == sum(len(e.conditions) for e in EXPERIMENTS.values()) * 10
+    assert run_seed(0, "stoch3", 1) != run_seed(1, "stoch3", 1)
+
+
+def test_the_noise_experiment_counts_its_extra_behaviors() -> None:
+    labels = [condition.label for condition in experiment("noise").conditions]
+    assert labels == ["necessary behaviors", "+7 non-essential behaviors", "+21 non-essential behaviors"]
