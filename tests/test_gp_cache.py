@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-import random
-
 from evobt.gp.cache import FitnessCache
+from evobt.rng import RandomStream
 
 A = ("pick",)
 B = ("place",)
@@ -24,7 +23,7 @@ class RecordingScorer:
 def test_new_genomes_are_scored_once_in_one_batch() -> None:
     scorer = RecordingScorer()
     cache = FitnessCache(scorer, reevaluate=False)
-    rng = random.Random(0)
+    rng = RandomStream(0)
     for genome in (A, B, A):
         cache.request(genome, rng)
     cache.resolve()
@@ -36,7 +35,7 @@ def test_new_genomes_are_scored_once_in_one_batch() -> None:
 def test_without_reevaluation_a_cached_genome_is_never_scored_again() -> None:
     scorer = RecordingScorer()
     cache = FitnessCache(scorer, reevaluate=False)
-    rng = random.Random(0)
+    rng = RandomStream(0)
     for _ in range(50):
         cache.request(A, rng)
         cache.resolve()
@@ -46,7 +45,7 @@ def test_without_reevaluation_a_cached_genome_is_never_scored_again() -> None:
 def test_reevaluation_happens_with_probability_one_over_n_squared() -> None:
     scorer = RecordingScorer()
     cache = FitnessCache(scorer, reevaluate=True)
-    rng = random.Random(5)
+    rng = RandomStream(5)
     cache.request(A, rng)
     cache.resolve()
     # After one evaluation, the next request re-evaluates with probability 1: n = 1.
@@ -65,7 +64,7 @@ def test_reevaluation_happens_with_probability_one_over_n_squared() -> None:
 
 def test_fitness_is_the_mean_of_all_evaluations() -> None:
     cache = FitnessCache(RecordingScorer(), reevaluate=True)
-    rng = random.Random(0)
+    rng = RandomStream(0)
     cache.request(A, rng)
     cache.resolve()
     cache.request(A, rng)
@@ -75,7 +74,7 @@ def test_fitness_is_the_mean_of_all_evaluations() -> None:
 
 def test_restore_rebuilds_the_same_cache_from_its_journal() -> None:
     cache = FitnessCache(RecordingScorer(), reevaluate=True)
-    rng = random.Random(3)
+    rng = RandomStream(3)
     for genome in (A, B, A, A, B):
         cache.request(genome, rng)
         cache.resolve()

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import random
-
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from evobt.genome import is_valid, tree_length
 from evobt.gp.operators import ADD, CHANGE, DELETE, Operators
 from evobt.gp.structure import StructureChecker
+from evobt.rng import RandomStream
 from evobt.tasks.pickplace.behaviors import VOCABULARY
 from evobt.tasks.pickplace.pools import pool
 
@@ -18,7 +17,7 @@ LEAVES = set(POOL.leaves)
 
 
 def make_operators(seed: int) -> Operators:
-    return Operators(POOL.vocabulary.conditions, POOL.vocabulary.actions, random.Random(seed))
+    return Operators(POOL.vocabulary.conditions, POOL.vocabulary.actions, RandomStream(seed))
 
 
 def grown_tree(seed: int, steps: int) -> tuple[str, ...]:

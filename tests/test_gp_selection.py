@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-import random
-
 import pytest
 
 from evobt.gp.selection import elites, tournament
+from evobt.rng import RandomStream
 
 
 def test_tournament_winners_are_distinct_and_as_many_as_asked() -> None:
-    rng = random.Random(0)
+    rng = RandomStream(0)
     fitness = [rng.random() for _ in range(87)]
     for count in (1, 3, 18, 27, 87):
         winners = tournament(fitness, count, rng)
@@ -19,7 +18,7 @@ def test_tournament_winners_are_distinct_and_as_many_as_asked() -> None:
 
 
 def test_the_best_always_survives_and_the_worst_never_wins_a_match() -> None:
-    rng = random.Random(1)
+    rng = RandomStream(1)
     fitness = [float(value) for value in range(30)]
     for _ in range(200):
         winners = tournament(fitness, 12, rng)
@@ -28,18 +27,18 @@ def test_the_best_always_survives_and_the_worst_never_wins_a_match() -> None:
 
 
 def test_selecting_everyone_returns_everyone() -> None:
-    assert sorted(tournament([3.0, 1.0, 2.0, 0.0], 4, random.Random(2))) == [0, 1, 2, 3]
+    assert sorted(tournament([3.0, 1.0, 2.0, 0.0], 4, RandomStream(2))) == [0, 1, 2, 3]
 
 
 def test_pairs_are_decided_by_fitness() -> None:
     # With two entrants and one winner the fitter one wins whatever the shuffle.
     for seed in range(20):
-        assert tournament([-5.0, -1.0], 1, random.Random(seed)) == [1]
+        assert tournament([-5.0, -1.0], 1, RandomStream(seed)) == [1]
 
 
 def test_tournament_rejects_impossible_requests() -> None:
     with pytest.raises(ValueError):
-        tournament([1.0, 2.0], 3, random.Random(0))
+        tournament([1.0, 2.0], 3, RandomStream(0))
 
 
 def test_elites_are_best_first_and_ties_keep_order() -> None:

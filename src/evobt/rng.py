@@ -2,11 +2,17 @@
 
 Episode ``k`` of any tree draws from the stream of ``(seed, k)``, so a tree's score never
 depends on which other trees were scored before it, in which order, or in which process.
-The generator is SplitMix64: tiny, fast, and the same bit for bit in Python and in the
-compiled evaluator, which implements the same three functions.
+The generator is SplitMix64: tiny, fast, and the same bit for bit in Python and in
+compiled code, which implements the same functions. The GP draws from one stream too
+(seeded from the run seed), so its whole state is one 64-bit number.
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TypeVar
+
+T = TypeVar("T")
 
 MASK64 = (1 << 64) - 1
 GOLDEN_GAMMA = 0x9E3779B97F4A7C15
@@ -48,3 +54,22 @@ class RandomStream:
 
     def uniform(self, low: float, high: float) -> float:
         return low + (high - low) * self.random()
+
+    def below(self, n: int) -> int:
+        """A whole number in [0, n): the high word of a 64 x 64-bit product (n < 2**32)."""
+        return (self.next_u64() * n) >> 64
+
+    def choice(self, items: Sequence[T]) -> T:
+        return items[self.below(len(items))]
+
+    def shuffle(self, items: list[T]) -> None:
+        """Fisher-Yates, from the last position down."""
+        for position in range(len(items) - 1, 0, -1):
+            other = self.below(position + 1)
+            items[position], items[other] = items[other], items[position]
+
+    def two_distinct(self, n: int) -> tuple[int, int]:
+        """Two different whole numbers in [0, n), in the order drawn."""
+        first = self.below(n)
+        second = self.below(n - 1)
+        return first, second + (second >= first)

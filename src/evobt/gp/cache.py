@@ -12,10 +12,10 @@ scoring them one by one.
 
 from __future__ import annotations
 
-import random
 from collections.abc import Callable, Sequence
 
 from evobt.genome.tokens import Tree
+from evobt.rng import RandomStream
 
 BatchScorer = Callable[[Sequence[Tree], Sequence[int]], tuple[Sequence[float], Sequence[bool]]]
 
@@ -32,7 +32,7 @@ class FitnessCache:
         self.journal: list[tuple[Tree, int, float]] = []
         self._pending: list[tuple[Tree, int]] = []
 
-    def request(self, genome: Tree, rng: random.Random) -> None:
+    def request(self, genome: Tree, rng: RandomStream) -> None:
         """Schedule an evaluation if the genome is new, or if the 1/n² draw says so."""
         count = self.counts.get(genome, 0)
         if count and not (self.reevaluate and rng.random() < 1.0 / (count * count)):

@@ -50,6 +50,7 @@ class LearnConfig:
     condition_probability: float = 0.3
     elite_fraction: float = 0.1
     reevaluate: bool = True
+    fresh_offspring: bool = True
     final_episodes: int = 1000
     preset: str = "paper"
 
@@ -106,7 +107,7 @@ def _check(config: LearnConfig) -> None:
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
             raise EvobtError(f"{name} must be a finite number, not {value!r}")
         object.__setattr__(config, name, float(value))
-    for name in ("reevaluate",):
+    for name in ("reevaluate", "fresh_offspring"):
         if not isinstance(getattr(config, name), bool):
             raise EvobtError(f"{name} must be true or false")
     for name in ("faults", "pool", "preset"):

@@ -22,11 +22,11 @@ a new leaf is a condition with probability ``condition_probability``.
 
 from __future__ import annotations
 
-import random
 from collections.abc import Sequence
 
 from evobt.genome.tokens import CONTROL_TOKENS, FALLBACK, SEQUENCE, UP, Tree
 from evobt.gp.structure import StructureChecker
+from evobt.rng import RandomStream
 
 CHANGE, ADD, DELETE = "change", "add", "delete"
 _CACHE_LIMIT = 4096
@@ -67,7 +67,7 @@ class Operators:
         self,
         conditions: Sequence[str],
         actions: Sequence[str],
-        rng: random.Random,
+        rng: RandomStream,
         *,
         control_probability: float = 0.5,
         condition_probability: float = 0.3,
@@ -146,7 +146,7 @@ class Operators:
 
     def _change(self, tree: Tree) -> Tree | None:
         info = self.info(tree)
-        index = self.rng.randrange(len(tree))
+        index = self.rng.below(len(tree))
         old = tree[index]
         if old == UP:
             return self._shift_bracket(tree, info, index)
@@ -185,7 +185,7 @@ class Operators:
         if new != SEQUENCE and new != FALLBACK:
             if len(tree) == 1:
                 return (self.rng.choice(CONTROL_TOKENS), new, tree[0], UP)
-            slot = self.rng.randrange(1, len(tree))
+            slot = 1 + self.rng.below(len(tree) - 1)
             return tree[:slot] + (new,) + tree[slot:]
         info = self.info(tree)
         index = self.rng.choice(info.nodes)
@@ -201,7 +201,7 @@ class Operators:
         if len(tree) == 1:
             return None
         info = self.info(tree)
-        index = self.rng.randrange(len(tree))
+        index = self.rng.below(len(tree))
         token = tree[index]
         if token == UP:
             return self._release_bracket(tree, info, index)
@@ -234,8 +234,8 @@ class Operators:
         if len(first_info.nodes) < 2 or len(second_info.nodes) < 2:
             return None
         rng = self.rng
-        i = first_info.nodes[rng.randrange(1, len(first_info.nodes))]
-        j = second_info.nodes[rng.randrange(1, len(second_info.nodes))]
+        i = first_info.nodes[1 + rng.below(len(first_info.nodes) - 1)]
+        j = second_info.nodes[1 + rng.below(len(second_info.nodes) - 1)]
         i_end = first_info.ends[i]
         j_end = second_info.ends[j]
         if not (

@@ -8,13 +8,14 @@ is a different entrant.
 
 from __future__ import annotations
 
-import random
 from collections.abc import Sequence
+
+from evobt.rng import RandomStream
 
 _DUMMY = -1
 
 
-def tournament(fitness: Sequence[float], n_winners: int, rng: random.Random) -> list[int]:
+def tournament(fitness: Sequence[float], n_winners: int, rng: RandomStream) -> list[int]:
     """Indices of ``n_winners`` distinct winners among ``range(len(fitness))``."""
     count = len(fitness)
     if not 0 < n_winners <= count:

@@ -13,7 +13,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import random
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -34,7 +33,7 @@ class Snapshot:
     generation: int
     population: list[Tree]
     fitness: list[float]
-    rng_state: Any
+    rng_state: int
     episodes: int
     journal_bytes: int
     journal_sha256: str
@@ -48,7 +47,7 @@ class Snapshot:
             "generation": self.generation,
             "population": [list(tree) for tree in self.population],
             "fitness": self.fitness,
-            "rng_state": [self.rng_state[0], list(self.rng_state[1]), self.rng_state[2]],
+            "rng_state": self.rng_state,
             "episodes": self.episodes,
             "journal_bytes": self.journal_bytes,
             "journal_sha256": self.journal_sha256,
@@ -70,9 +69,9 @@ class Snapshot:
             raise ValueError("checksum mismatch")
         if body["format"] != FORMAT:
             raise ValueError(f"unknown format {body['format']!r}")
-        version, internal, gauss = body["rng_state"]
-        state = (version, tuple(internal), gauss)
-        random.Random().setstate(state)
+        state = body["rng_state"]
+        if isinstance(state, bool) or not isinstance(state, int) or not 0 <= state < 2**64:
+            raise ValueError("bad random state")
         return cls(
             generation=int(body["generation"]),
             population=[tuple(tree) for tree in body["population"]],

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import json
 import platform
-import random
 import signal
 import sys
 import threading
@@ -39,7 +38,7 @@ from evobt.learn import checkpoint
 from evobt.learn.files import atomic_write_text
 from evobt.learn.outputs import CurvePoint, write_best, write_curve, write_final, write_tree_picture
 from evobt.learn.progress import Progress
-from evobt.rng import mix64
+from evobt.rng import RandomStream, mix64
 from evobt.tasks.pickplace.pools import pool
 from evobt.tasks.pickplace.settings import PickPlaceSettings
 
@@ -170,8 +169,7 @@ class LearningSession:
         cache = FitnessCache(self.evolution.scorer, self.config.reevaluates)
         cache.restore(entries)
         cache.journal.clear()
-        rng = random.Random()
-        rng.setstate(snapshot.rng_state)
+        rng = RandomStream(snapshot.rng_state)
         self._wall_before = snapshot.wall_s
         self._started = time.monotonic()
         if not self.quiet:
@@ -215,7 +213,7 @@ class LearningSession:
             generation=state.generation,
             population=state.population,
             fitness=state.fitness,
-            rng_state=state.rng.getstate(),
+            rng_state=state.rng.state,
             episodes=state.cache.episodes,
             journal_bytes=self.journal.size,
             journal_sha256=self.journal.digest.hexdigest(),
