@@ -99,6 +99,7 @@ def localise(world: MujocoWorld, glare: bool) -> Controller:
     """Global localisation: turn a full circle, scanning, with a likelihood that narrows."""
     pf = world.filter
     pf.start_global()
+    sweep = []
     for scan_index in range(SWEEP_SCANS):
         for _ in range(SCAN_EVERY):
             world.robot.drive(0.0, TURN_RATE)
@@ -107,10 +108,11 @@ def localise(world: MujocoWorld, glare: bool) -> Controller:
         if glare:
             blinded = world.rng.random(len(ranges)) < 0.9
             ranges[blinded] = world.rng.uniform(0.2, 8.0, int(blinded.sum()))
-        pf.correct(ranges, max(0.15, 1.5 * 0.7**scan_index))
+        pf.correct(ranges, max(0.15, 2.5 * 0.8**scan_index))
+        sweep.append((pf.turned, ranges))
     for _ in periods(0.3):
         yield
-    return pf.settle()
+    return pf.settle(sweep)
 
 
 def _ready_to_move(world: MujocoWorld) -> bool:

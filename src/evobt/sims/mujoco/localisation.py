@@ -23,9 +23,10 @@ GLOBAL_PARTICLES = 3000
 TRACK_PARTICLES = 300
 SIGMA_TRACK_M = 0.15
 MATCH_TOLERANCE_M = 0.3
-CONVERGED_SPREAD_M = 0.2
-CONVERGED_YAW_SPREAD = 0.1
-CONVERGED_MATCH = 0.7
+CONVERGED_MATCH = 0.75
+AMBIGUITY_MARGIN = 0.1
+HYPOTHESES = 300
+ARCHIVED_PER_SCAN = 30
 LOST_MATCH = 0.45
 
 
@@ -39,26 +40,28 @@ class RangeMap:
     def __init__(self, boxes: Sequence[Box]) -> None:
         self.low = np.array([[b.x - b.half_x, b.y - b.half_y] for b in boxes])
         self.high = np.array([[b.x + b.half_x, b.y + b.half_y] for b in boxes])
+        self._low32 = self.low.astype(np.float32)
+        self._high32 = self.high.astype(np.float32)
 
     def expected(self, poses: np.ndarray, angles: np.ndarray) -> np.ndarray:
-        """Ranges (poses x rays) from each pose (x, y, yaw) along each robot-frame angle."""
-        heading = poses[:, 2:3] + angles[None, :]
-        dx = np.cos(heading)[:, :, None]
-        dy = np.sin(heading)[:, :, None]
-        px = poses[:, 0, None, None]
-        py = poses[:, 1, None, None]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inv_x = 1.0 / dx
-            inv_y = 1.0 / dy
-            tx1 = (self.low[None, None, :, 0] - px) * inv_x
-            tx2 = (self.high[None, None, :, 0] - px) * inv_x
-            ty1 = (self.low[None, None, :, 1] - py) * inv_y
-            ty2 = (self.high[None, None, :, 1] - py) * inv_y
-            t_near = np.maximum(np.minimum(tx1, tx2), np.minimum(ty1, ty2))
-            t_far = np.minimum(np.maximum(tx1, tx2), np.maximum(ty1, ty2))
-        hit = (t_far >= np.maximum(t_near, 0.0)) & np.isfinite(t_near)
-        distance = np.where(hit, np.maximum(t_near, 0.0), np.inf)
-        return np.minimum(distance.min(axis=2), MAX_RANGE_M)
+        """Ranges (poses x rays) from each pose (x, y, yaw) along each robot-frame angle.
+
+        Slab test of every ray against every box, in single precision for speed; a pose
+        inside a box reads 0.
+        """
+        heading = (poses[:, 2:3] + angles[None, :]).astype(np.float32)
+        cos, sin = np.cos(heading), np.sin(heading)
+        cos[np.abs(cos) < 1e-9] = 1e-9
+        sin[np.abs(sin) < 1e-9] = 1e-9
+        inv_x, inv_y = (1.0 / cos)[:, :, None], (1.0 / sin)[:, :, None]
+        px = poses[:, 0, None, None].astype(np.float32)
+        py = poses[:, 1, None, None].astype(np.float32)
+        tx1, tx2 = (self._low32[:, 0] - px) * inv_x, (self._high32[:, 0] - px) * inv_x
+        ty1, ty2 = (self._low32[:, 1] - py) * inv_y, (self._high32[:, 1] - py) * inv_y
+        near = np.maximum(np.maximum(np.minimum(tx1, tx2), np.minimum(ty1, ty2)), 0.0)
+        far = np.minimum(np.maximum(tx1, tx2), np.maximum(ty1, ty2))
+        distance = np.where(far >= near, near, np.float32(np.inf))
+        return np.minimum(distance.min(axis=2), MAX_RANGE_M).astype(np.float64)
 
     def free(self, points: np.ndarray, margin: float) -> np.ndarray:
         inside = (points[:, None, :] > self.low[None] - margin) & (points[:, None, :] < self.high[None] + margin)
@@ -84,6 +87,11 @@ class ParticleFilter:
         self.converged = False
         self.match = 0.0
         self.poor_scans = 0
+        self.turned = 0.0
+        """Heading change by odometry since the filter started (to relate a sweep's scans)."""
+        self.archive: list[tuple[float, np.ndarray]] | None = None
+        """During a sweep, the best particles of each scan: hypotheses that resampling may
+        have dropped before a later scan could tell look-alike places apart."""
 
     # ----- belief -----
 
@@ -117,6 +125,7 @@ class ParticleFilter:
         self.weights = np.full(GLOBAL_PARTICLES, 1.0 / GLOBAL_PARTICLES)
         self.converged = False
         self.poor_scans = 0
+        self.archive = []
 
     def predict(self, forward: float, turn: float) -> None:
         """Odometry step: ``forward`` metres along the heading, then ``turn`` radians."""
@@ -127,6 +136,7 @@ class ParticleFilter:
         self.particles[:, 0] += noisy_forward * np.cos(yaw)
         self.particles[:, 1] += noisy_forward * np.sin(yaw)
         self.particles[:, 2] = wrap(yaw + noisy_turn)
+        self.turned += turn
 
     def correct(self, ranges: np.ndarray, sigma: float = SIGMA_TRACK_M) -> None:
         """Weigh particles by how well the scan fits, then resample with a little jitter."""
@@ -137,6 +147,9 @@ class ParticleFilter:
         log_w -= log_w.max()
         w = np.exp(log_w)
         self.weights = w / w.sum()
+        if self.archive is not None:
+            best = np.argsort(self.weights)[-ARCHIVED_PER_SCAN:]
+            self.archive.append((self.turned, self.particles[best].copy()))
         self._score_match(ranges)
         if 1.0 / float(self.weights @ self.weights) < 0.5 * len(self.weights):
             self._resample(len(self.weights), sigma * 0.2)
@@ -154,14 +167,37 @@ class ParticleFilter:
         self.particles[:, 2] = wrap(self.particles[:, 2] + self.rng.normal(0.0, jitter * 0.3, count))
         self.weights = np.full(count, 1.0 / count)
 
-    def settle(self) -> bool:
-        """After a localisation sweep: converged if the cloud is tight and the scan fits."""
-        position, heading = self.spread()
-        self.converged = (
-            position < CONVERGED_SPREAD_M and heading < CONVERGED_YAW_SPREAD and self.match >= CONVERGED_MATCH
-        )
-        if len(self.weights) > TRACK_PARTICLES:
-            self._resample(TRACK_PARTICLES, 0.02)
+    def settle(self, sweep: Sequence[tuple[float, np.ndarray]]) -> bool:
+        """After a localisation sweep, check the cloud's hypotheses against every scan of it.
+
+        ``sweep`` holds (heading turned so far, by odometry; ranges) per scan. A hypothesis
+        for the final pose implies where each earlier scan looked; the best one must fit
+        most rays of the whole turn, and no distant hypothesis may fit nearly as well
+        (a look-alike place). Then the cloud is re-seeded around the best hypothesis.
+        """
+        turned_now = self.turned
+        count = min(HYPOTHESES, len(self.weights))
+        picks = np.unique(self.rng.choice(len(self.weights), count, p=self.weights))
+        earlier = [past + np.array([0.0, 0.0, turned_now - turned]) for turned, past in self.archive or []]
+        hypotheses = np.vstack([self.particles[picks], *earlier])
+        self.archive = None
+        offsets = np.array([turned - turned_now for turned, _ in sweep])
+        ranges = np.array([scan for _, scan in sweep])
+        poses = np.repeat(hypotheses, len(sweep), axis=0)
+        poses[:, 2] += np.tile(offsets, len(hypotheses))
+        expected = self.map.expected(poses, SCAN_ANGLES).reshape(len(hypotheses), len(sweep), -1)
+        fit = (np.abs(expected - ranges[None]) < MATCH_TOLERANCE_M).mean(axis=(1, 2))
+        best = int(np.argmax(fit))
+        distant = np.hypot(*(hypotheses[:, :2] - hypotheses[best, :2]).T) > 1.0
+        rival = float(fit[distant].max()) if distant.any() else 0.0
+        self.match = float(fit[best])
+        self.converged = self.match >= CONVERGED_MATCH and rival < self.match - AMBIGUITY_MARGIN
+        centre = hypotheses[best]
+        self.particles = np.tile(centre, (TRACK_PARTICLES, 1))
+        self.particles[:, :2] += self.rng.normal(0.0, 0.03, (TRACK_PARTICLES, 2))
+        self.particles[:, 2] = wrap(self.particles[:, 2] + self.rng.normal(0.0, 0.01, TRACK_PARTICLES))
+        self.weights = np.full(TRACK_PARTICLES, 1.0 / TRACK_PARTICLES)
+        self.poor_scans = 0
         return self.converged
 
     def lose(self) -> None:
