@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test lint bench clean
+.PHONY: install demo test lint bench clean gl-deps
 
 install: $(STAMP)
 
@@ -28,3 +28,7 @@ bench: install
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info
+
+# Headless OpenGL for `evobt transfer --render` (Debian/Ubuntu, as root): MuJoCo renders through EGL (Mesa).
+gl-deps:
+	apt-get update && apt-get install -y --no-install-recommends libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1
