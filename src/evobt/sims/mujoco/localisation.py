@@ -19,7 +19,7 @@ from evobt.sims.mujoco.scene import ROOM_X, ROOM_Y, Box
 
 MAX_RANGE_M = 8.0
 SCAN_ANGLES = np.radians(np.linspace(-110.0, 110.0, 15))
-GLOBAL_PARTICLES = 3000
+GLOBAL_PARTICLES = 5000
 TRACK_PARTICLES = 300
 SIGMA_TRACK_M = 0.15
 MATCH_TOLERANCE_M = 0.3

@@ -83,7 +83,7 @@ OBSTACLES = (
     Box("shelf", 4.8, -5.0, 0.4, 1.2, 1.2, _OBSTACLE),
     Box("pillar", 0.8, -4.0, 0.25, 0.25, 1.2, _OBSTACLE),
     Box("cabinet", -4.8, -2.8, 0.4, 0.6, 1.2, _OBSTACLE),
-    Box("bench", 1.0, 3.5, 1.2, 0.3, 0.9, _OBSTACLE),
+    Box("bench", 1.8, 4.2, 0.8, 0.3, 0.9, _OBSTACLE),
     Box("pillar_b", -2.0, 5.5, 0.3, 0.3, 1.2, _OBSTACLE),
 )
 LAYOUT: tuple[Box, ...] = (*_walls(), *TABLES, *OBSTACLES)
