@@ -25,10 +25,20 @@ def usable_cores() -> int:
         return os.cpu_count() or 1
 
 
+def load_average() -> str:
+    """Other work on the machine slows every figure down: say how busy it was."""
+    try:
+        one, five, _ = os.getloadavg()
+    except OSError:
+        return "unknown"
+    return f"{one:.1f} (1 min), {five:.1f} (5 min)"
+
+
 def describe() -> dict[str, str]:
     return {
         "CPU": cpu_model(),
         "cores": f"{usable_cores()} usable ({os.cpu_count()} in the machine); measurements use one",
         "Python": f"{platform.python_implementation()} {platform.python_version()}",
         "system": f"{platform.system()} {platform.release()} {platform.machine()}",
+        "load average when the results were written": load_average(),
     }
