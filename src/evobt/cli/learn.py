@@ -14,13 +14,14 @@ from evobt.rng import MAX_SEED
 from evobt.tasks.pickplace.faults import FAULT_LEVELS
 
 # Flags that map one to one onto configuration keys.
-CONFIG_FLAGS = ("scenario", "faults", "pool", "delta", "generations", "population", "episode_budget", "seed", "preset")
+CONFIG_FLAGS = ("task", "scenario", "faults", "pool", "delta", "generations", "population", "episode_budget", "seed", "preset")
 
 
 def register(commands: argparse._SubParsersAction) -> None:
     parser = commands.add_parser("learn", help="learn a tree with genetic programming", description=__doc__)
-    parser.add_argument("--scenario", type=int, choices=(1, 2, 3), help="task scenario (default 1)")
-    parser.add_argument("--faults", choices=tuple(FAULT_LEVELS), help="fault level (default stoch3)")
+    parser.add_argument("--task", help="pickplace (default), bricks, or package.module:NAME of your own")
+    parser.add_argument("--scenario", type=int, choices=(1, 2, 3), help="pickplace scenario (default 1)")
+    parser.add_argument("--faults", help=f"fault level (pickplace: {', '.join(FAULT_LEVELS)}; default stoch3)")
     parser.add_argument("--pool", help="node pool (default: the scenario's)")
     parser.add_argument("--delta", type=non_negative_number, help="weight of the failure sum (default 0)")
     parser.add_argument("--generations", type=whole_number(1), help="generations (default 8000)")

@@ -9,6 +9,7 @@ in the run folder and can be read back with ``--config``.
 from __future__ import annotations
 
 import difflib
+import functools
 import math
 import tomllib
 from dataclasses import asdict, dataclass, fields, replace
@@ -17,8 +18,10 @@ from typing import Any
 
 from evobt.errors import EvobtError
 from evobt.rng import MAX_SEED
-from evobt.tasks.pickplace.faults import FAULT_LEVELS
-from evobt.tasks.pickplace.pools import default_pool_name, pools
+from evobt.tasks.base import Task
+from evobt.tasks.pickplace.faults import FaultLevel
+from evobt.tasks.pickplace.task import PickPlaceTask
+from evobt.tasks.registry import load_task
 
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
@@ -30,8 +33,9 @@ PRESETS: dict[str, dict[str, Any]] = {
 class LearnConfig:
     """Everything that decides a learning run's result (wall time aside)."""
 
+    task: str = "pickplace"
     scenario: int = 1
-    faults: str = "stoch3"
+    faults: str = ""
     pool: str = ""
     delta: float = 0.0
     seed: int = 0
@@ -55,16 +59,28 @@ class LearnConfig:
     preset: str = "paper"
 
     def __post_init__(self) -> None:
-        _check(self)
-        if not self.pool:
-            object.__setattr__(self, "pool", default_pool_name(self.scenario, self.faults))
+        if not isinstance(self.task, str) or not self.task:
+            raise EvobtError("task must be a name such as 'pickplace' or 'package.module:NAME'")
+        task = self.load_task()
+        if not self.faults:
+            object.__setattr__(self, "faults", task.default_faults)
+        if not self.pool and isinstance(self.faults, str):
+            pool = task.pool_for(self.faults) if hasattr(task, "pool_for") else task.default_pool
+            object.__setattr__(self, "pool", pool)
+        _check(self, task)
+
+    def load_task(self) -> Task:
+        """The task object this configuration learns for."""
+        if self.task == "pickplace":
+            return _pickplace(self.scenario, self.delta)
+        if self.scenario != 1 or self.delta != 0:
+            raise EvobtError("scenario and delta are options of the pickplace task only")
+        return _load(self.task)
 
     @property
     def reevaluates(self) -> bool:
         """Re-evaluation applies only where actions can fail (the paper's stochastic runs)."""
-        level = FAULT_LEVELS[self.faults]
-        noisy = any((level.locfail, level.pickfail, level.placefail, level.drop, level.lost))
-        return self.reevaluate and noisy
+        return self.reevaluate and not noise_free(self.load_task(), self.faults)
 
     @property
     def crossover_parents(self) -> int:
@@ -97,7 +113,31 @@ _PROBABILITIES = (
 )
 
 
-def _check(config: LearnConfig) -> None:
+def _pickplace(scenario: object, delta: object) -> Task:
+    if isinstance(scenario, bool) or scenario not in (1, 2, 3):
+        raise EvobtError(f"scenario must be 1, 2 or 3, not {scenario!r}")
+    if isinstance(delta, bool) or not isinstance(delta, (int, float)) or not math.isfinite(delta) or delta < 0:
+        raise EvobtError(f"delta must be a finite number >= 0, not {delta!r}")
+    return PickPlaceTask(scenario, float(delta))
+
+
+@functools.cache
+def _load(spec: str) -> Task:
+    return load_task(spec)
+
+
+def noise_free(task: Task, faults: str) -> bool:
+    """Whether actions never fail at this level: the task says so (``noise_free``), or
+    for the paper's task all probabilities are 0; otherwise the level is 'deterministic'."""
+    if hasattr(task, "noise_free"):
+        return bool(task.noise_free(faults))
+    level = task.fault_levels[faults]
+    if isinstance(level, FaultLevel):
+        return not any((level.locfail, level.pickfail, level.placefail, level.drop, level.lost))
+    return faults == "deterministic"
+
+
+def _check(config: LearnConfig, task: Task) -> None:
     for name in _INT_FIELDS:
         value = getattr(config, name)
         if isinstance(value, bool) or not isinstance(value, int):
@@ -113,12 +153,11 @@ def _check(config: LearnConfig) -> None:
     for name in ("faults", "pool", "preset"):
         if not isinstance(getattr(config, name), str):
             raise EvobtError(f"{name} must be a string")
-    if config.scenario not in (1, 2, 3):
-        raise EvobtError(f"scenario must be 1, 2 or 3, not {config.scenario}")
-    if config.faults not in FAULT_LEVELS:
-        raise EvobtError(f"unknown fault level {config.faults!r}; known levels: {', '.join(FAULT_LEVELS)}")
-    if config.pool and config.pool not in pools():
-        raise EvobtError(f"unknown pool {config.pool!r}; known pools: {', '.join(pools())}")
+    if config.faults not in task.fault_levels:
+        known = ", ".join(task.fault_levels)
+        raise EvobtError(f"unknown fault level {config.faults!r} of task {task.name}; known levels: {known}")
+    if config.pool not in task.pools:
+        raise EvobtError(f"unknown pool {config.pool!r} of task {task.name}; known pools: {', '.join(task.pools)}")
     if config.preset not in PRESETS:
         raise EvobtError(f"unknown preset {config.preset!r}; known presets: {', '.join(PRESETS)}")
     if config.delta < 0:

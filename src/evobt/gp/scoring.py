@@ -1,4 +1,8 @@
-"""How the GP asks an evaluator for fitness: a batch of (genome, episode) pairs."""
+"""How the GP asks for fitness: a batch of (genome, episode) pairs, for any task.
+
+The paper's task goes through the evaluator registry (the compiled engine when built);
+any other task is scored episode by episode through its own ``score_episode``.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +11,27 @@ from collections.abc import Sequence
 from evobt.evaluate.evaluators import Evaluator, get_evaluator
 from evobt.genome.tokens import Tree
 from evobt.gp.cache import BatchScorer
+from evobt.rng import RandomStream
+from evobt.tasks.base import Task
 from evobt.tasks.pickplace.settings import PickPlaceSettings
+from evobt.tasks.pickplace.task import PickPlaceTask
+
+
+def make_task_scorer(task: Task, faults: str, seed: int, engine: str | Evaluator = "auto") -> BatchScorer:
+    """A batch scorer for ``task`` at fault level ``faults``: episode ``k`` draws from ``(seed, k)``."""
+    if isinstance(task, PickPlaceTask):
+        return make_scorer(task.settings(faults), seed, engine)
+
+    def score_task(genomes: Sequence[Tree], episodes: Sequence[int]) -> tuple[Sequence[float], Sequence[bool]]:
+        fitness: list[float] = []
+        completed: list[bool] = []
+        for genome, episode in zip(genomes, episodes, strict=True):
+            outcome = task.score_episode(genome, faults, RandomStream.for_episode(seed, episode))
+            fitness.append(float(outcome.fitness))
+            completed.append(bool(outcome.completed))
+        return fitness, completed
+
+    return score_task
 
 
 def make_scorer(settings: PickPlaceSettings, seed: int, engine: str | Evaluator = "auto") -> BatchScorer:

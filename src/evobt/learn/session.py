@@ -29,18 +29,15 @@ import tomli_w
 
 from evobt import __version__
 from evobt.errors import EvobtError
-from evobt.evaluate.evaluators import get_evaluator
 from evobt.gp.cache import FitnessCache
 from evobt.gp.config import LearnConfig, load_config_file, make_config
 from evobt.gp.loop import Evolution, EvolutionState, GenerationRecord
-from evobt.gp.scoring import make_scorer
+from evobt.gp.scoring import make_task_scorer
 from evobt.learn import checkpoint
 from evobt.learn.files import atomic_write_text
 from evobt.learn.outputs import CurvePoint, write_best, write_curve, write_final, write_tree_picture
 from evobt.learn.progress import Progress
 from evobt.rng import RandomStream, mix64
-from evobt.tasks.pickplace.pools import pool
-from evobt.tasks.pickplace.settings import PickPlaceSettings
 
 LOG_HEADER = "generation,episodes,best_fitness,mean_fitness,best_length,wall_s\n"
 FINAL_SEED_SALT = 0x5EED_F1A1
@@ -66,10 +63,6 @@ def _log_line(record: GenerationRecord) -> str:
         f"{record.generation},{record.episodes},{record.best_fitness!r},{record.mean_fitness!r},"
         f"{record.best_length},{record.wall_s:.3f}\n"
     )
-
-
-def _settings(config: LearnConfig) -> PickPlaceSettings:
-    return PickPlaceSettings.of(config.scenario, config.faults, config.delta)
 
 
 class RunFolder:
@@ -122,10 +115,10 @@ class LearningSession:
         self.checkpoint_generations = checkpoint_generations
         self.checkpoint_seconds = checkpoint_seconds
         self.on_generation = on_generation
-        vocabulary = pool(config.pool).vocabulary
-        self.evolution = Evolution(
-            config, vocabulary.conditions, vocabulary.actions, make_scorer(_settings(config), config.seed, engine)
-        )
+        self.task = config.load_task()
+        vocabulary = self.task.pools[config.pool].vocabulary
+        scorer = make_task_scorer(self.task, config.faults, config.seed, engine)
+        self.evolution = Evolution(config, vocabulary.conditions, vocabulary.actions, scorer)
         self.journal = checkpoint.Journal(folder.checkpoints / checkpoint.JOURNAL)
         self.points: list[CurvePoint] = []
         self._wall_before = 0.0
@@ -266,8 +259,9 @@ class LearningSession:
         write_tree_picture(path / "tree.png", best)
         if final:
             seed = final_episode_seed(self.config.seed)
-            evaluator = get_evaluator(self.engine)
-            values, completed = evaluator.score(best, _settings(self.config), seed, range(self.config.final_episodes))
+            score = make_task_scorer(self.task, self.config.faults, seed, self.engine)
+            count = self.config.final_episodes
+            values, completed = score([best] * count, range(count))
             write_final(path / "final.json", best, list(values), list(completed), self.config.faults, seed)
 
     def _meta(self, status: str) -> dict[str, object]:

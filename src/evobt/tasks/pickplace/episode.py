@@ -2,26 +2,17 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 from evobt.engine.build import build_tree
 from evobt.engine.episode import EpisodeLimits, run_episode
 from evobt.genome.tokens import Tree, tree_length
 from evobt.rng import RandomStream
+from evobt.tasks.base import EpisodeOutcome
 from evobt.tasks.pickplace.behaviors import make_behavior
 from evobt.tasks.pickplace.faults import FaultLevel
 from evobt.tasks.pickplace.fitness import episode_cost
 from evobt.tasks.pickplace.simulator import PickPlaceWorld
 
 SCENARIOS = (1, 2, 3)
-
-
-@dataclass(frozen=True)
-class EpisodeOutcome:
-    fitness: float
-    completed: bool
-    time: float
-    ticks: int
 
 
 def cube_layouts(scenario: int) -> list[list[int]]:

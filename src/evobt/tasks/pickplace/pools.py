@@ -3,25 +3,14 @@
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass
 from functools import cache
 from importlib import resources
 
 from evobt.errors import EvobtError
 from evobt.genome.tokens import Vocabulary
+from evobt.tasks.base import Pool
 
-
-@dataclass(frozen=True)
-class Pool:
-    """The leaves a learning run may use, with a line that says what it is for."""
-
-    name: str
-    description: str
-    vocabulary: Vocabulary
-
-    @property
-    def leaves(self) -> tuple[str, ...]:
-        return self.vocabulary.leaves
+__all__ = ["Pool", "default_pool_name", "pool", "pools"]
 
 
 @cache

@@ -1,0 +1,104 @@
+"""The Task protocol: what evobt needs to learn trees for a robot of your own.
+
+A task gives
+
+- a **vocabulary**: its conditions (names ending in ``?``, never RUNNING) and actions;
+- **pools**: named subsets of the vocabulary a learning run may use;
+- **fault levels**: named settings of how often its actions fail (at least one);
+- **score_episode**: one episode of a tree at a fault level, drawing every random number
+  from the stream it is given, so that the same stream gives the same outcome.
+
+Most tasks are a simulator plus leaves plus a fitness: subclass :class:`SimulatorTask`
+and write ``reset``, ``make_behavior`` and ``outcome``; it runs the tree with evobt's
+tick engine (reactive Sequence and Fallback, :class:`~evobt.engine.EpisodeLimits`).
+:func:`evobt.check_task` tries a task and reports every mistake it finds in words.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
+
+from evobt.engine.build import build_tree
+from evobt.engine.episode import EpisodeLimits, run_episode
+from evobt.engine.nodes import Behavior
+from evobt.genome.tokens import Tree, Vocabulary
+from evobt.rng import RandomStream
+
+
+@dataclass(frozen=True)
+class Pool:
+    """The leaves a learning run may use, with a line that says what it is for."""
+
+    name: str
+    description: str
+    vocabulary: Vocabulary
+
+    @property
+    def leaves(self) -> tuple[str, ...]:
+        return self.vocabulary.leaves
+
+
+@dataclass(frozen=True)
+class EpisodeOutcome:
+    """What one episode of a tree gave: its fitness (higher is better) and whether the
+    task was completed; ``time`` (task time, in the task's unit) and ``ticks`` are extra."""
+
+    fitness: float
+    completed: bool
+    time: float = 0.0
+    ticks: int = 0
+
+
+@runtime_checkable
+class Task(Protocol):
+    name: str
+    vocabulary: Vocabulary
+    pools: Mapping[str, Pool]
+    default_pool: str
+    fault_levels: Mapping[str, Any]
+    default_faults: str
+
+    def score_episode(self, tree: Tree, faults: str, stream: RandomStream) -> EpisodeOutcome:
+        """One episode of ``tree`` at fault level ``faults``, drawing only from ``stream``."""
+        ...
+
+
+class SimulatorTask:
+    """A task made of a simulator, one behavior per leaf, and a fitness.
+
+    Subclasses set ``name``, ``vocabulary``, ``pools``, ``default_pool``,
+    ``fault_levels`` and ``default_faults``, and implement the three methods below.
+    """
+
+    name: str
+    vocabulary: Vocabulary
+    pools: Mapping[str, Pool]
+    default_pool: str
+    fault_levels: Mapping[str, Any]
+    default_faults: str
+    limits: EpisodeLimits = EpisodeLimits()
+
+    def reset(self, faults: Any, stream: RandomStream) -> Any:
+        """A fresh world for one episode (``faults`` is the value of the fault level)."""
+        raise NotImplementedError
+
+    def make_behavior(self, token: str, world: Any) -> Behavior:
+        """A new behavior for one leaf of the tree, acting on ``world``."""
+        raise NotImplementedError
+
+    def outcome(self, world: Any, tree: Tree, ticks: int) -> EpisodeOutcome:
+        """Fitness and completion read from the world at the end of the episode."""
+        raise NotImplementedError
+
+    def score_episode(self, tree: Tree, faults: str, stream: RandomStream) -> EpisodeOutcome:
+        world = self.reset(self.fault_levels[faults], stream)
+        root = build_tree(tree, lambda token: self.make_behavior(token, world))
+        ticks = run_episode(root, self.limits)
+        return self.outcome(world, tree, ticks)
+
+
+def pool_from_lists(name: str, description: str, conditions: list[str] | tuple[str, ...],
+                    actions: list[str] | tuple[str, ...]) -> Pool:
+    return Pool(name, description, Vocabulary(tuple(conditions), tuple(actions)))

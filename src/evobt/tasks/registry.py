@@ -1,0 +1,57 @@
+"""Finding a task by name: ``pickplace``, ``bricks``, or ``package.module:NAME`` of a user.
+
+``NAME`` may be a Task object, a Task class, or a function returning a Task; it is
+called with no arguments. Loaded tasks are checked with :func:`evobt.check_task` unless
+asked not to, and every problem is a one-line :class:`EvobtError`.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from typing import Any
+
+from evobt.errors import EvobtError
+from evobt.tasks.base import Task
+
+BUILT_IN = {
+    "pickplace": "evobt.tasks.pickplace.task:PickPlaceTask",
+    "bricks": "evobt.tasks.bricks:BricksTask",
+}
+
+
+def _import(spec: str) -> Any:
+    module_name, _, attribute = spec.partition(":")
+    if not module_name or not attribute:
+        raise EvobtError(f"a task is named 'package.module:NAME', not {spec!r}")
+    if "" not in sys.path and "." not in sys.path:
+        sys.path.insert(0, "")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise EvobtError(f"cannot import task module {module_name!r}: {exc}") from None
+    except Exception as exc:
+        raise EvobtError(f"task module {module_name!r} failed on import: {type(exc).__name__}: {exc}") from None
+    try:
+        return getattr(module, attribute)
+    except AttributeError:
+        raise EvobtError(f"task module {module_name!r} has no {attribute!r}") from None
+
+
+def load_task(spec: str, **options: Any) -> Task:
+    """The task named ``spec``; ``options`` go to built-in task constructors."""
+    target = _import(BUILT_IN.get(spec, spec))
+    if isinstance(target, type) or callable(target) and not isinstance(target, Task):
+        try:
+            task = target(**options)
+        except EvobtError:
+            raise
+        except Exception as exc:
+            raise EvobtError(f"making task {spec!r} failed: {type(exc).__name__}: {exc}") from None
+    else:
+        if options:
+            raise EvobtError(f"task {spec!r} takes no options (given: {', '.join(options)})")
+        task = target
+    if not isinstance(task, Task):
+        raise EvobtError(f"{spec!r} is not a task: it lacks the Task protocol's attributes")
+    return task
