@@ -14,7 +14,9 @@ from evobt.rng import MAX_SEED
 from evobt.tasks.pickplace.faults import FAULT_LEVELS
 
 # Flags that map one to one onto configuration keys.
-CONFIG_FLAGS = ("task", "scenario", "faults", "pool", "delta", "generations", "population", "episode_budget", "seed", "preset")
+CONFIG_FLAGS = (
+    "task", "scenario", "faults", "pool", "delta", "generations", "population", "episode_budget", "seed", "preset",
+)
 
 
 def register(commands: argparse._SubParsersAction) -> None:
