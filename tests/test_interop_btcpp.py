@@ -162,3 +162,22 @@ def test_btcpp_calls_the_leaves_exactly_as_the_reference_engine_does() -> None:
             to_btcpp_xml(tree), PickPlaceWorld([0], faults, RandomStream.for_episode(index, 0))
         )
         assert btcpp_log == reference_log, " ".join(tree)
+
+
+# Best trees of `evobt learn --generations 4000` (seed 0): deterministic, then stoch3.
+LEARNED = (
+    "f( cube0_placed? s( up localise have_block? move_place down place ) s( tuck move_pick0 down pick ) )",
+    "s( localise f( have_block? up ) f( have_block? tuck ) down move_pick0 pick have_block? up have_block? "
+    "move_place )",
+)
+
+
+@pytest.mark.parametrize("engine", ["btcpp", "pytrees", "pytrees-exact"])
+@pytest.mark.parametrize("faults", ["deterministic", "stoch3", "stoch4"])
+def test_learned_trees_score_the_same_in_every_engine(engine: str, faults: str) -> None:
+    for tree in LEARNED:
+        ours = evaluate(tree, faults=faults, episodes=100, engine=engine)
+        reference = evaluate(tree, faults=faults, episodes=100, engine="reference")
+        assert (ours.fitness, ours.completed) == (reference.fitness, reference.completed)
+        assert ours.fitness_mean == pytest.approx(reference.fitness_mean, rel=0.01)
+    assert evaluate(LEARNED[0], episodes=20, engine=engine).completed_fraction == 1.0
