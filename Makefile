@@ -14,8 +14,11 @@ $(STAMP): pyproject.toml setup.py src/evobt/fast/_pickplace.c
 	$(BIN)/python -m pip install --quiet -e '.[all]'
 	touch $(STAMP)
 
+# Learn a tree for the paper's baseline (scenario 1, stoch3); a second call reports the finished run.
 demo: install
-	$(BIN)/evobt evaluate "f( task_done? s( localise up f( have_block? s( tuck move_pick0 ) ) down pick move_place place ) )" --faults stoch3 --episodes 1000
+	@if [ -e runs/demo/config.toml ]; then $(BIN)/evobt learn --resume runs/demo; \
+	else $(BIN)/evobt learn --scenario 1 --faults stoch3 --seed 1 --out runs/demo; fi
+	@$(BIN)/python -c "import json; f = json.load(open('runs/demo/final.json')); print('success rate at stoch3 over', f['episodes'], 'fresh episodes:', f['success_rate'])"
 
 lint: install
 	$(BIN)/ruff check src tests
