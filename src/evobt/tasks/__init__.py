@@ -1,1 +1,11 @@
-"""Tasks: what a tree is scored on. The paper's pick-and-place is :mod:`evobt.tasks.pickplace`."""
+"""Tasks: what a tree is scored on, and the public API for tasks of your own.
+
+The paper's pick-and-place is :mod:`evobt.tasks.pickplace`; brick tower assembly,
+:mod:`evobt.tasks.bricks`, is built on this API alone. See ``docs/tasks.md``.
+"""
+
+from evobt.tasks.base import EpisodeOutcome, Pool, SimulatorTask, Task, pool_from_lists
+from evobt.tasks.check import check_task
+from evobt.tasks.registry import load_task
+
+__all__ = ["EpisodeOutcome", "Pool", "SimulatorTask", "Task", "check_task", "load_task", "pool_from_lists"]

@@ -38,8 +38,25 @@ def _import(spec: str) -> Any:
         raise EvobtError(f"task module {module_name!r} has no {attribute!r}") from None
 
 
-def load_task(spec: str, **options: Any) -> Task:
-    """The task named ``spec``; ``options`` go to built-in task constructors."""
+SHOWN_PROBLEMS = 3
+
+
+def check_problems_message(spec: str, problems: list[str]) -> str:
+    """One line: the first few problems and how many more there are."""
+    shown = "; ".join(problems[:SHOWN_PROBLEMS])
+    more = len(problems) - SHOWN_PROBLEMS
+    count = f"{len(problems)} problem{'s' if len(problems) > 1 else ''}"
+    return f"task {spec!r} failed its check ({count}): {shown}" + (f"; and {more} more" if more > 0 else "")
+
+
+def load_task(spec: str, *, check: bool = True, **options: Any) -> Task:
+    """The task named ``spec``; ``options`` go to built-in task constructors.
+
+    A user's task (``package.module:NAME``) is checked with :func:`evobt.check_task`
+    unless ``check`` is false; its problems make one :class:`EvobtError`.
+    """
+    if not isinstance(spec, str):
+        raise EvobtError(f"a task is named by a string such as 'package.module:NAME', not {spec!r}")
     target = _import(BUILT_IN.get(spec, spec))
     if isinstance(target, type) or callable(target) and not isinstance(target, Task):
         try:
@@ -52,6 +69,14 @@ def load_task(spec: str, **options: Any) -> Task:
         if options:
             raise EvobtError(f"task {spec!r} takes no options (given: {', '.join(options)})")
         task = target
+    if not any(hasattr(task, attribute) for attribute in ("vocabulary", "pools", "fault_levels", "score_episode")):
+        raise EvobtError(f"{spec!r} is not a task: a {type(task).__name__} without the Task protocol's attributes")
+    if check and spec not in BUILT_IN:
+        from evobt.tasks.check import check_task  # the checker runs learning machinery that imports this module
+
+        problems = check_task(task)
+        if problems:
+            raise EvobtError(check_problems_message(spec, problems))
     if not isinstance(task, Task):
         raise EvobtError(f"{spec!r} is not a task: it lacks the Task protocol's attributes")
     return task
