@@ -1,0 +1,114 @@
+"""The brick world: three bricks, a table, a goal spot and a gripper, as plain state.
+
+Every brick is somewhere: ``TABLE`` (its own spot on the table, where it starts),
+``GOAL`` (standing on the goal spot), on top of another brick (that brick's name), or
+``HELD`` in the gripper. A brick is *clear* when nothing stands on it and it is not held.
+
+Transitions return whether they succeeded and add their duration to ``time``. A
+transition whose preconditions do not hold fails at once, draws nothing and takes
+``REFUSED_TIME``. Otherwise it draws exactly one number ``p`` from the episode's stream
+(only at a level with that fault; a deterministic level draws nothing):
+
+- pick a clear brick with an empty gripper: fails when ``p < pick_fail`` (the brick
+  stays where it was), else the brick is held;
+- place the held brick on the goal spot (when free) or on another clear brick: the
+  brick slips and falls back to its table spot when ``p < slip``, else it stands there.
+
+Putting the held brick down on its table spot always succeeds and draws nothing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from evobt.rng import RandomStream
+
+BRICKS = ("blue", "green", "red")
+TOWER = ("blue", "green", "red")
+"""The tower, bottom first: blue on the goal spot, green on blue, red on green."""
+
+TABLE, GOAL, HELD = "table", "goal", "held"
+PICK_TIME, PLACE_TIME, REFUSED_TIME = 4.0, 3.0, 1.0
+
+
+@dataclass(frozen=True)
+class BrickFaults:
+    """How often a grasp fails and how often a placed brick slips off."""
+
+    pick_fail: float = 0.0
+    slip: float = 0.0
+
+    @property
+    def noise_free(self) -> bool:
+        return self.pick_fail == 0.0 and self.slip == 0.0
+
+
+@dataclass
+class BrickWorld:
+    faults: BrickFaults
+    stream: RandomStream
+    where: dict[str, str] = field(default_factory=lambda: {brick: TABLE for brick in BRICKS})
+    time: float = 0.0
+
+    # ----- what holds -----
+
+    @property
+    def held(self) -> str | None:
+        for brick, place in self.where.items():
+            if place == HELD:
+                return brick
+        return None
+
+    def clear(self, brick: str) -> bool:
+        return self.where[brick] != HELD and all(place != brick for place in self.where.values())
+
+    def goal_free(self) -> bool:
+        return all(place != GOAL for place in self.where.values())
+
+    def tower_height(self) -> int:
+        """How many bricks of the tower stand in place, counted from the bottom."""
+        below = GOAL
+        for height, brick in enumerate(TOWER):
+            if self.where[brick] != below:
+                return height
+            below = brick
+        return len(TOWER)
+
+    # ----- transitions -----
+
+    def _fails(self, probability: float) -> bool:
+        return probability > 0.0 and self.stream.random() < probability
+
+    def pick(self, brick: str) -> bool:
+        if self.held is not None or not self.clear(brick):
+            self.time += REFUSED_TIME
+            return False
+        self.time += PICK_TIME
+        if self._fails(self.faults.pick_fail):
+            return False
+        self.where[brick] = HELD
+        return True
+
+    def place(self, target: str) -> bool:
+        """Place the held brick at ``GOAL`` or on the brick named ``target``."""
+        brick = self.held
+        free = self.goal_free() if target == GOAL else target != brick and self.clear(target)
+        if brick is None or not free:
+            self.time += REFUSED_TIME
+            return False
+        self.time += PLACE_TIME
+        if self._fails(self.faults.slip):
+            self.where[brick] = TABLE
+            return False
+        self.where[brick] = target
+        return True
+
+    def put_down(self) -> bool:
+        """Put the held brick back on its table spot; it never slips there."""
+        brick = self.held
+        if brick is None:
+            self.time += REFUSED_TIME
+            return False
+        self.time += PLACE_TIME
+        self.where[brick] = TABLE
+        return True
