@@ -1,10 +1,12 @@
 """evobt: learn behavior trees with genetic programming in unpredictable environments.
 
 The paper's pick-and-place task is built in; :func:`evaluate` scores a tree on it.
+:func:`check_task` tries a task of your own (see ``docs/tasks.md``).
 """
 
 __version__ = "0.1.0"
 
 from evobt.evaluate import Evaluation, evaluate, evaluate_many  # noqa: E402
+from evobt.tasks.check import check_task  # noqa: E402
 
-__all__ = ["Evaluation", "__version__", "evaluate", "evaluate_many"]
+__all__ = ["Evaluation", "__version__", "check_task", "evaluate", "evaluate_many"]
