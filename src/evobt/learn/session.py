@@ -325,15 +325,10 @@ def learn(
     if folder.holds_run():
         raise EvobtError(f"{folder.path} already holds a run; continue it with --resume {folder.path}")
     session = LearningSession(
-        config,
-        folder,
-        engine=engine,
-        quiet=quiet,
-        checkpoint_generations=checkpoint_generations,
-        checkpoint_seconds=checkpoint_seconds,
+        config, folder, engine=engine, quiet=quiet,
+        checkpoint_generations=checkpoint_generations, checkpoint_seconds=checkpoint_seconds,
     )
-    state = session.start_new()
-    return session.run(state)
+    return session.run(session.start_new())
 
 
 def resume(
@@ -349,19 +344,17 @@ def resume(
     if not folder.path.is_dir() or not folder.config.exists():
         raise EvobtError(f"{path} is not a run folder (no config.toml)")
     config = make_config(load_config_file(folder.config))
-    meta = folder.read_meta()
-    session = LearningSession(
-        config,
-        folder,
-        engine=engine,
-        quiet=quiet,
-        checkpoint_generations=checkpoint_generations,
-        checkpoint_seconds=checkpoint_seconds,
-    )
-    if meta.get("status") == "finished" and (folder.path / "final.json").exists():
-        best = json.loads((folder.path / "best.json").read_text(encoding="utf-8"))
+    if folder.read_meta().get("status") == "finished" and (folder.path / "final.json").exists():
+        try:
+            best = json.loads((folder.path / "best.json").read_text(encoding="utf-8"))
+            text, fitness = str(best["text"]), float(best["fitness"])
+        except (OSError, ValueError, KeyError, TypeError):
+            raise EvobtError(f"{folder.path / 'best.json'} is damaged") from None
         if not quiet:
             print(f"{path} is already finished", file=sys.stderr)
-        return RunResult(folder.path, best["text"], best["fitness"], -1, -1, True)
-    state = session.resume()
-    return session.run(state)
+        return RunResult(folder.path, text, fitness, -1, -1, True)
+    session = LearningSession(
+        config, folder, engine=engine, quiet=quiet,
+        checkpoint_generations=checkpoint_generations, checkpoint_seconds=checkpoint_seconds,
+    )
+    return session.run(session.resume())
