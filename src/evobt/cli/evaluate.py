@@ -1,4 +1,4 @@
-"""``evobt evaluate``: score trees on the pick-and-place task."""
+"""``evobt evaluate``: score trees on a task (the paper's pick-and-place unless --task names another)."""
 
 from __future__ import annotations
 
@@ -13,8 +13,10 @@ from evobt.evaluate import evaluate_many, get_evaluator
 from evobt.evaluate.api import Evaluation
 from evobt.genome import read_tree, rule_violations
 from evobt.genome.tokens import Tree
-from evobt.tasks.pickplace.behaviors import VOCABULARY
+from evobt.tasks.base import Task
 from evobt.tasks.pickplace.pools import pool
+from evobt.tasks.pickplace.task import PickPlaceTask
+from evobt.tasks.registry import load_task
 
 MAX_INPUT_BYTES = 64 * 1024 * 1024
 
@@ -52,16 +54,27 @@ def _read_input(path: Path) -> list[tuple[str, str]]:
     return lines
 
 
-def _parse(sources: list[tuple[str, str]], args: argparse.Namespace) -> list[Tree]:
-    leaves = pool(args.pool).leaves if args.pool else None
+def _pool_leaves(task: Task, name: str | None) -> tuple[str, ...] | None:
+    if name is None:
+        return None
+    if isinstance(task, PickPlaceTask):
+        return pool(name).leaves
+    if name not in task.pools:
+        raise EvobtError(f"unknown pool {name!r} of task {task.name}; known pools: {', '.join(task.pools)}")
+    return task.pools[name].leaves
+
+
+def _parse(sources: list[tuple[str, str]], args: argparse.Namespace, task: Task) -> list[Tree]:
+    leaves = _pool_leaves(task, args.pool)
+    vocabulary = task.vocabulary
     trees = []
     for where, text in sources:
         try:
-            tree = read_tree(text, VOCABULARY)
+            tree = read_tree(text, vocabulary)
         except TreeError as exc:
             raise TreeError(f"{where}{exc}") from None
         if args.check:
-            problems = rule_violations(tree, VOCABULARY, leaves)
+            problems = rule_violations(tree, vocabulary, leaves)
             if problems:
                 raise TreeError(f"{where}{problems[0]}")
         trees.append(tree)
@@ -83,17 +96,21 @@ def run(args: argparse.Namespace) -> int:
         raise EvobtError("give either a TREE or --input FILE")
     if args.pool and not args.check:
         raise EvobtError("--pool goes with --check")
+    pickplace = args.task == "pickplace"
+    if not pickplace and (args.scenario is not None or args.delta is not None):
+        raise EvobtError("--scenario and --delta are options of the pickplace task only")
+    task = PickPlaceTask() if pickplace else load_task(args.task)
     sources = _read_input(args.input) if args.input else [("", args.tree)]
-    trees = _parse(sources, args)
-    evaluator = get_evaluator(args.engine)
+    trees = _parse(sources, args, task)
     results = evaluate_many(
         trees,
-        scenario=args.scenario,
+        task=task if not pickplace else "pickplace",
+        scenario=args.scenario or 1,
         faults=args.faults,
-        delta=args.delta,
+        delta=args.delta or 0.0,
         episodes=args.episodes,
         seed=args.seed,
-        engine=evaluator,
+        engine=get_evaluator(args.engine) if pickplace else args.engine,
     )
     if args.json:
         for result in results:

@@ -34,11 +34,14 @@ def non_negative_number(text: str) -> float:
 
 
 def add_task_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--scenario", type=int, choices=(1, 2, 3), default=1, help="task scenario (default 1)")
+    """--task, and the pick-and-place options (left None when not given, so that another task can refuse them)."""
+    parser.add_argument("--task", default="pickplace", help="pickplace (default), bricks, or package.module:NAME")
+    parser.add_argument("--scenario", type=int, choices=(1, 2, 3), help="pickplace scenario (default 1)")
     parser.add_argument(
-        "--faults", choices=tuple(FAULT_LEVELS), default="deterministic", help="fault level (default deterministic)"
+        "--faults",
+        help=f"fault level (pickplace: {', '.join(FAULT_LEVELS)}; default deterministic; other tasks: their default)",
     )
-    parser.add_argument("--delta", type=non_negative_number, default=0.0, help="weight of the failure sum")
+    parser.add_argument("--delta", type=non_negative_number, help="pickplace: weight of the failure sum (default 0)")
 
 
 def add_seed_option(parser: argparse.ArgumentParser, default: int = 0) -> None:
