@@ -1,4 +1,7 @@
-"""``evobt experiment``: the paper's experiments, many runs in parallel, with a report."""
+"""``evobt experiment``: the paper's experiments, many runs in parallel, with a report.
+
+With ``--task`` (a task other than pickplace), ``faults`` compares all the task's fault levels.
+"""
 
 from __future__ import annotations
 
@@ -9,13 +12,17 @@ from pathlib import Path
 
 from evobt.cli.options import whole_number
 from evobt.errors import EvobtError
-from evobt.experiments import EXPERIMENTS, experiment, run_experiment
+from evobt.experiments import EXPERIMENTS, Experiment, experiment, run_experiment, task_faults_experiment
 from evobt.rng import MAX_SEED
+from evobt.tasks.registry import load_task
 
 
 def register(commands: argparse._SubParsersAction) -> None:
     parser = commands.add_parser("experiment", help="run one of the paper's experiments", description=__doc__)
     parser.add_argument("name", choices=tuple(EXPERIMENTS), help="which experiment")
+    parser.add_argument(
+        "--task", default="pickplace", help="pickplace (default); for bricks or package.module:NAME, only 'faults'"
+    )
     parser.add_argument("--runs", type=whole_number(1, 1000), default=10, help="runs per condition (default 10)")
     parser.add_argument("--generations", type=whole_number(1), default=8000, help="generations (default 8000)")
     parser.add_argument("--jobs", type=whole_number(1, 1024), default=os.cpu_count() or 1, help="parallel runs")
@@ -28,12 +35,23 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.set_defaults(run=run)
 
 
+def _experiment(name: str, task: str) -> tuple[Experiment, str]:
+    """The experiment and its default folder name."""
+    if task == "pickplace":
+        return experiment(name), name
+    if name != "faults":
+        raise EvobtError(f"experiment {name!r} is the paper's, for the pickplace task only; with --task use faults")
+    loaded = load_task(task)
+    return task_faults_experiment(task, loaded), f"{loaded.name}-faults"
+
+
 def run(args: argparse.Namespace) -> int:
     if args.ray_address and args.executor != "ray":
         raise EvobtError("--ray-address goes with --executor ray")
-    folder = args.out or Path("experiments") / args.name
+    chosen, default_name = _experiment(args.name, args.task)
+    folder = args.out or Path("experiments") / default_name
     result = run_experiment(
-        experiment(args.name),
+        chosen,
         folder,
         runs=args.runs,
         generations=args.generations,

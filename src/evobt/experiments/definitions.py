@@ -13,6 +13,7 @@ from typing import Any
 
 from evobt.errors import EvobtError
 from evobt.rng import MAX_SEED
+from evobt.tasks.base import Task
 from evobt.tasks.pickplace.pools import pool
 
 
@@ -30,8 +31,9 @@ class Experiment:
     name: str
     title: str
     conditions: tuple[Condition, ...]
-    threshold: float
-    """Fitness a run must reach for 'episodes to threshold' (stated in the report)."""
+    threshold: float | None
+    """Fitness a run must reach for 'episodes to threshold' (stated in the report); None: no such column."""
+    task: str = "pickplace"
 
 
 def run_seed(experiment_seed: int, condition: str, index: int) -> int:
@@ -87,3 +89,19 @@ def experiment(name: str) -> Experiment:
         return EXPERIMENTS[name]
     except KeyError:
         raise EvobtError(f"unknown experiment {name!r}; known: {', '.join(EXPERIMENTS)}") from None
+
+
+def task_faults_experiment(spec: str, task: Task) -> Experiment:
+    """The ``faults`` experiment of any task: every one of its fault levels, side by side.
+
+    The threshold is the task's optional ``fitness_threshold`` attribute."""
+    threshold = getattr(task, "fitness_threshold", None)
+    if threshold is not None and not isinstance(threshold, (int, float)):
+        raise EvobtError(f"fitness_threshold of task {task.name} must be a number, not {threshold!r}")
+    return Experiment(
+        "faults",
+        f"Impact of the fault levels (task {task.name})",
+        tuple(Condition(level, level, {"task": spec, "faults": level}) for level in task.fault_levels),
+        threshold=None if threshold is None else float(threshold),
+        task=spec,
+    )

@@ -89,6 +89,7 @@ def write_figure(folder: Path, experiment: Experiment, by_condition: dict[str, l
 
     figure, axes = plt.subplots(figsize=(7, 4.5), dpi=110)
     lowest = 0.0
+    highest = 10.0
     for condition in experiment.conditions:
         runs = by_condition.get(condition.name, [])
         if not runs:
@@ -104,10 +105,11 @@ def write_figure(folder: Path, experiment: Experiment, by_condition: dict[str, l
         (line,) = axes.plot(grid, means, label=f"{condition.label} ({len(runs)} runs)")
         axes.fill_between(grid, lows, highs, color=line.get_color(), alpha=0.15, linewidth=0)
         lowest = min(lowest, min(means[len(means) // 20 :]))
+        highest = max(highest, max(highs) * 1.05)
     axes.set_xlabel("episodes")
     axes.set_ylabel("best fitness (mean of runs)")
     axes.set_title(experiment.title)
-    axes.set_ylim(bottom=max(lowest * 1.1, -1200.0), top=10.0)
+    axes.set_ylim(bottom=max(lowest * 1.1, -1200.0), top=highest)
     axes.grid(alpha=0.3)
     axes.legend(loc="lower right")
     figure.tight_layout()
@@ -124,11 +126,14 @@ def _format(value: float | None, digits: int = 2) -> str:
 
 def summary_markdown(experiment: Experiment, runs_asked: int, by_condition: dict[str, list[RunData]]) -> str:
     episodes = sorted({run.final_episodes for runs in by_condition.values() for run in runs})
+    if experiment.threshold is None:
+        threshold = "No threshold for 'episodes to threshold' (the task sets no fitness_threshold). "
+    else:
+        threshold = f"Threshold for 'episodes to threshold': best fitness >= {experiment.threshold:g}. "
     lines = [
         f"# {experiment.title}",
         "",
-        f"Threshold for 'episodes to threshold': best fitness >= {experiment.threshold:g}. "
-        f"Success rate: the best tree of each run re-scored on {', '.join(map(str, episodes)) or 'no'} "
+        threshold + f"Success rate: the best tree of each run re-scored on {', '.join(map(str, episodes)) or 'no'} "
         "fresh episodes at its level.",
         "",
     ]
@@ -145,13 +150,16 @@ def summary_markdown(experiment: Experiment, runs_asked: int, by_condition: dict
             lines.append(f"| {condition.label} | 0/{runs_asked} | - | - | - | - | - |")
             continue
         mean, std = _mean_std([run.best[-1] for run in runs])
-        reached = [count for run in runs if (count := run.episodes_to(experiment.threshold)) is not None]
+        reached = []
+        if experiment.threshold is not None:
+            reached = [count for run in runs if (count := run.episodes_to(experiment.threshold)) is not None]
         median_episodes = statistics.median(reached) if reached else None
         success = [run.success_rate for run in runs]
         length = statistics.median(run.best_length for run in runs)
+        reached_text = "-" if experiment.threshold is None else f"{len(reached)}/{len(runs)}"
         row = (
             f"| {condition.label} | {len(runs)}/{runs_asked} | {mean:.2f} ± {std:.2f} | "
-            f"{_format(median_episodes, 0)} | {len(reached)}/{len(runs)} | "
+            f"{_format(median_episodes, 0)} | {reached_text} | "
             f"{statistics.fmean(success):.3f}, {min(success):.3f} | {length:g} |"
         )
         if experiment.name == "safety":

@@ -122,6 +122,8 @@ def run_experiment(
         "seed": seed,
         "final_episodes": final_episodes,
     }
+    if experiment.task != "pickplace":
+        asked["task"] = experiment.task
     base = {"generations": generations, "final_episodes": final_episodes}
     specs = plan(experiment, runs, base, seed, folder)
     _check_folder(folder, asked)
