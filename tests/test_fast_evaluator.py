@@ -140,10 +140,11 @@ def test_edited_solutions_score_identically(chunk: int) -> None:
 def gp_sampled_trees(pool_name: str, seed: int, count: int) -> list[Tree]:
     """Trees as a GP run meets them: random initial trees, then chains of mutations and crossovers."""
     from evobt.gp.operators import ADD, CHANGE, DELETE, Operators
+    from evobt.rng import RandomStream
     from evobt.tasks.pickplace.pools import pool
 
     vocabulary = pool(pool_name).vocabulary
-    rng = random.Random(seed)
+    rng = RandomStream(seed)
     ops = Operators(vocabulary.conditions, vocabulary.actions, rng)
     population = [ops.random_tree(4) for _ in range(20)]
     seen: list[Tree] = []
@@ -155,7 +156,7 @@ def gp_sampled_trees(pool_name: str, seed: int, count: int) -> list[Tree]:
             child = ops.mutate(rng.choice(population), rng.choice((CHANGE, ADD, ADD, DELETE)))
             children = [child] if child else []
         for child in children:
-            population[rng.randrange(len(population))] = child
+            population[rng.below(len(population))] = child
             seen.append(child)
     return seen[:count]
 
