@@ -9,12 +9,16 @@ runs without re-evaluation, with ``fresh_offspring``, every genome scored before
 refused too: re-creating it would bring no information. Each refusal costs an attempt;
 after :data:`MAX_ATTEMPTS` in a row the slot stays empty.
 
-:class:`PythonVariation` is the readable definition. A compiled variation, where built,
-must give the same offspring and leave the random stream in the same state.
+:class:`PythonVariation` is the readable definition. The compiled variation
+(:mod:`evobt.fast.variation`, where built) gives the same offspring and leaves the random
+stream in the same state; :func:`make_variation` prefers it. Setting the environment
+variable ``EVOBT_VARIATION=python`` (or passing ``compiled=False``) selects the Python
+definition whatever the configuration, for tests and for comparing the two.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from typing import Protocol
 
@@ -25,6 +29,7 @@ from evobt.gp.selection import tournament
 from evobt.rng import RandomStream
 
 MAX_ATTEMPTS = 100
+VARIATION_ENV = "EVOBT_VARIATION"
 
 
 class Variation(Protocol):
@@ -128,6 +133,25 @@ class PythonVariation:
         return ADD if draw < self._add_below else DELETE
 
 
+def make_variation(
+    config: LearnConfig, conditions: tuple[str, ...], actions: tuple[str, ...], compiled: bool | None = None
+) -> Variation:
+    """The compiled variation where it is built, else :class:`PythonVariation`.
 
-def make_variation(config: LearnConfig, conditions: tuple[str, ...], actions: tuple[str, ...]) -> Variation:
-    return PythonVariation(config, conditions, actions)
+    ``compiled=False`` (or the environment variable ``EVOBT_VARIATION=python`` when
+    ``compiled`` is None) asks for the Python definition; ``compiled=True`` requires the
+    compiled one and raises :class:`ImportError` without it.
+    """
+    if compiled is None:
+        if os.environ.get(VARIATION_ENV, "").strip().lower() == "python":
+            return PythonVariation(config, conditions, actions)
+        try:
+            from evobt.fast.variation import CompiledVariation
+        except ImportError:
+            return PythonVariation(config, conditions, actions)
+        return CompiledVariation(config, conditions, actions)
+    if not compiled:
+        return PythonVariation(config, conditions, actions)
+    from evobt.fast.variation import CompiledVariation
+
+    return CompiledVariation(config, conditions, actions)

@@ -1,0 +1,54 @@
+"""The compiled variation: :class:`~evobt.gp.variation.PythonVariation`'s offspring, in C.
+
+Same population, fitness, random stream and ``scored`` mapping give the same crossover
+and mutation children, in the same order, and leave the stream in the same state (the
+differential tests compare them). Trees are worked on as one byte per token of the
+pool, and only candidates that pass every other check are looked up in ``scored``.
+A population holding a tree that is not a well-formed tree of the pool's tokens (never
+the case in a run, whose trees all come from the operators) is handed to the Python
+definition. Importing this module raises :class:`ImportError` when the extension was not
+built.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+from evobt.fast import _variation as _c
+from evobt.genome.tokens import FALLBACK, SEQUENCE, UP, Tree
+from evobt.gp.config import LearnConfig
+from evobt.gp.variation import MAX_ATTEMPTS, PythonVariation
+from evobt.rng import RandomStream
+
+tournament = _c.tournament
+"""The knockout tournament of :func:`evobt.gp.selection.tournament`, compiled: same winners, same draws."""
+
+
+class CompiledVariation:
+    """The offspring rules of :mod:`evobt.gp.variation`, compiled."""
+
+    def __init__(self, config: LearnConfig, conditions: tuple[str, ...], actions: tuple[str, ...]) -> None:
+        self._python = PythonVariation(config, conditions, actions)
+        operators = self._python.operators
+        tokens = (SEQUENCE, FALLBACK, UP, *operators.conditions, *operators.actions)
+        self._c = _c.Variation(
+            tokens,
+            len(operators.conditions),
+            operators.control_probability,
+            operators.condition_probability,
+            config.p_change,
+            config.p_change + config.p_add,
+            config.crossover_parents,
+            config.crossover_rounds,
+            config.mutation_parents,
+            config.mutation_offspring,
+            MAX_ATTEMPTS,
+        )
+
+    def offspring(
+        self, population: list[Tree], fitness: Sequence[float], rng: RandomStream, scored: Mapping[Tree, int] | None
+    ) -> tuple[list[Tree], list[Tree]]:
+        made = self._c.offspring(population, fitness, rng, scored)
+        if made is None:
+            return self._python.offspring(population, list(fitness), rng, scored)
+        return made

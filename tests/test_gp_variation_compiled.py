@@ -1,0 +1,208 @@
+"""The compiled variation makes exactly the offspring of the Python definition, with the same draws."""
+
+from __future__ import annotations
+
+import csv
+import json
+import random
+from pathlib import Path
+
+import pytest
+
+from evobt.gp.config import PRESETS, LearnConfig, make_config
+from evobt.gp.operators import ADD, CHANGE, DELETE, Operators
+from evobt.gp.selection import tournament
+from evobt.gp.variation import VARIATION_ENV, PythonVariation, make_variation
+from evobt.learn import learn
+from evobt.rng import RandomStream
+from evobt.tasks.pickplace.pools import pool
+
+compiled = pytest.importorskip("evobt.fast.variation", reason="the compiled variation is not built")
+CompiledVariation = compiled.CompiledVariation
+
+POOLS = {"scenario1": 1, "scenario1-high-noise": 1, "scenario3": 3, "scenario2": 2, "scenario1-safety": 1}
+
+
+def grown_population(ops: Operators, size: int, steps: int) -> list[tuple[str, ...]]:
+    """Distinct trees, each a random tree followed by a random walk of mutations."""
+    trees: list[tuple[str, ...]] = []
+    while len(trees) < size:
+        tree = ops.random_tree(1 + ops.rng.below(6))
+        for _ in range(ops.rng.below(steps + 1)):
+            child = ops.mutate(tree, ops.rng.choice((CHANGE, ADD, ADD, DELETE)))
+            if child is not None:
+                tree = child
+        if tree not in trees:
+            trees.append(tree)
+    return trees
+
+
+def scored_around(ops: Operators, population: list[tuple[str, ...]], rng: random.Random) -> dict[tuple[str, ...], int]:
+    """A cache of the population and many of its mutants, as a run has scored them."""
+    scored = {tree: 1 for tree in population}
+    for _ in range(rng.choice((10, 100, 400))):
+        child = ops.mutate(rng.choice(population), rng.choice((CHANGE, ADD, DELETE)))
+        if child is not None:
+            scored[child] = 1
+    return scored
+
+
+def both(config: LearnConfig, pool_name: str) -> tuple[PythonVariation, CompiledVariation]:
+    vocabulary = pool(pool_name).vocabulary
+    return (
+        make_variation(config, vocabulary.conditions, vocabulary.actions, compiled=False),
+        make_variation(config, vocabulary.conditions, vocabulary.actions, compiled=True),
+    )
+
+
+def assert_same(
+    python: PythonVariation,
+    fast: CompiledVariation,
+    population: list[tuple[str, ...]],
+    fitness: list[float],
+    state: int,
+    scored: dict[tuple[str, ...], int] | None,
+) -> tuple[list[tuple[str, ...]], list[tuple[str, ...]]]:
+    python_rng, fast_rng = RandomStream(state), RandomStream(state)
+    expected = python.offspring(population, fitness, python_rng, scored)
+    got = fast.offspring(population, fitness, fast_rng, scored)
+    assert got == expected
+    assert fast_rng.state == python_rng.state
+    return expected
+
+
+@pytest.mark.parametrize("chunk", range(8))
+def test_random_populations_give_identical_offspring_and_stream(chunk: int) -> None:
+    rng = random.Random(chunk)
+    made = 0
+    for case in range(300):
+        pool_name = rng.choice(list(POOLS))
+        config = make_config(
+            {
+                "scenario": POOLS[pool_name],
+                "pool": pool_name,
+                "population": rng.choice((4, 5, 7, 11, 30, 31)),
+                "preset": rng.choice(list(PRESETS)),
+                "crossover_rounds": rng.choice((1, 2, 3)),
+                "control_probability": rng.choice((0.0, 0.5, 0.9, 1.0)),
+                "condition_probability": rng.choice((0.0, 0.3, 1.0)),
+            }
+        )
+        vocabulary = pool(pool_name).vocabulary
+        ops = Operators(vocabulary.conditions, vocabulary.actions, RandomStream(chunk * 1000 + case))
+        population = grown_population(ops, config.population, rng.choice((0, 3, 30, 150)))
+        fitness = [float(rng.randint(-6, 0)) for _ in population]
+        scored = scored_around(ops, population, rng) if rng.random() < 0.5 else None
+        python, fast = both(config, pool_name)
+        crossover_children, mutation_children = assert_same(
+            python, fast, population, fitness, rng.getrandbits(64), scored
+        )
+        made += len(crossover_children) + len(mutation_children)
+    assert made > 1000
+
+
+def test_a_growing_cache_over_many_generations_is_refused_alike() -> None:
+    """One scored mapping grows between calls, as a run's cache does."""
+    config = make_config({"faults": "deterministic"})
+    python, fast = both(config, "scenario1")
+    vocabulary = pool("scenario1").vocabulary
+    ops = Operators(vocabulary.conditions, vocabulary.actions, RandomStream(5))
+    population = grown_population(ops, config.population, 10)
+    scored = {tree: 1 for tree in population}
+    choose = random.Random(5)
+    for generation in range(150):
+        fitness = [-float(len(tree)) for tree in population]
+        crossover_children, mutation_children = assert_same(python, fast, population, fitness, generation, scored)
+        offspring = crossover_children + mutation_children
+        for tree in offspring:
+            scored[tree] = 1
+        population = choose.sample(population + offspring, config.population)
+
+
+def test_a_cache_that_shrinks_or_changes_is_looked_up_again() -> None:
+    config = make_config({"faults": "deterministic"})
+    python, fast = both(config, "scenario1")
+    vocabulary = pool("scenario1").vocabulary
+    ops = Operators(vocabulary.conditions, vocabulary.actions, RandomStream(9))
+    population = grown_population(ops, config.population, 8)
+    fitness = [float(k % 5) for k in range(len(population))]
+    scored = scored_around(ops, population, random.Random(9))
+    assert_same(python, fast, population, fitness, 1, scored)
+    smaller = dict(list(scored.items())[: len(population)])
+    scored.clear()
+    scored.update(smaller)
+    assert_same(python, fast, population, fitness, 1, scored)
+    assert_same(python, fast, population, fitness, 1, dict(smaller))
+    assert_same(python, fast, population, fitness, 1, None)
+
+
+def outcome(variation: object, population: list[tuple[str, ...]], fitness: list[float]) -> tuple[object, int]:
+    rng = RandomStream(3)
+    try:
+        made: object = variation.offspring(population, fitness, rng, None)  # type: ignore[attr-defined]
+    except Exception as exc:  # noqa: BLE001 - the same failure is expected of both
+        made = type(exc)
+    return made, rng.state
+
+
+@pytest.mark.parametrize(
+    "population",
+    [
+        [("s(", "up", "jump", ")"), ("f(", "task_done?", "pick", ")"), ("down",), ("s(", "pick", "place", ")")],
+        [("s(", "up", ")", "down"), ("f(", "task_done?", "pick", ")"), ("down",), ("s(", "pick", "place", ")")],
+        [("s(", "up", "down", ")"), ("f(", "task_done?", "pick", ")"), ("down",)],
+    ],
+    ids=["foreign-token", "two-roots", "fitness-longer"],
+)
+def test_populations_the_compiled_code_does_not_handle_go_to_the_python_definition(
+    population: list[tuple[str, ...]],
+) -> None:
+    python, fast = both(make_config({"population": 4}), "scenario1")
+    fitness = [0.0, -1.0, -2.0, -3.0]
+    assert outcome(fast, population, fitness) == outcome(python, population, fitness)
+
+
+def test_the_compiled_tournament_draws_and_picks_like_the_python_one() -> None:
+    rng = random.Random(2)
+    for _ in range(2000):
+        count = rng.randint(1, 90)
+        fitness = [float(rng.randint(-3, 3)) for _ in range(count)]
+        winners = rng.randint(1, count)
+        state = rng.getrandbits(64)
+        python_rng, fast_rng = RandomStream(state), RandomStream(state)
+        assert compiled.tournament(fitness, winners, fast_rng) == tournament(fitness, winners, python_rng)
+        assert fast_rng.state == python_rng.state
+    with pytest.raises(ValueError, match="cannot pick 4 winners from 3 entrants"):
+        compiled.tournament([1.0, 2.0, 3.0], 4, RandomStream(0))
+
+
+def test_make_variation_prefers_the_compiled_one_unless_told(monkeypatch: pytest.MonkeyPatch) -> None:
+    config = make_config({})
+    vocabulary = pool("scenario1").vocabulary
+    monkeypatch.delenv(VARIATION_ENV, raising=False)
+    assert isinstance(make_variation(config, vocabulary.conditions, vocabulary.actions), CompiledVariation)
+    python = make_variation(config, vocabulary.conditions, vocabulary.actions, compiled=False)
+    assert isinstance(python, PythonVariation)
+    monkeypatch.setenv(VARIATION_ENV, "python")
+    assert isinstance(make_variation(config, vocabulary.conditions, vocabulary.actions), PythonVariation)
+
+
+def log_without_wall(folder: Path) -> list[list[str]]:
+    with open(folder / "log.csv", newline="") as handle:
+        return [row[:-1] for row in csv.reader(handle)]
+
+
+@pytest.mark.parametrize("faults", ["stoch3", "deterministic"])
+def test_a_learning_run_is_the_same_with_either_variation(
+    faults: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    config = make_config({"faults": faults, "generations": 200, "seed": 6, "final_episodes": 20})
+    monkeypatch.setenv(VARIATION_ENV, "python")
+    learn(config, tmp_path / "python", quiet=True)
+    monkeypatch.delenv(VARIATION_ENV)
+    learn(config, tmp_path / "compiled", quiet=True)
+    assert log_without_wall(tmp_path / "compiled") == log_without_wall(tmp_path / "python")
+    assert json.loads((tmp_path / "compiled" / "best.json").read_text()) == json.loads(
+        (tmp_path / "python" / "best.json").read_text()
+    )
+    assert len(log_without_wall(tmp_path / "python")) == 201
