@@ -43,3 +43,13 @@ def test_tournament_rejects_impossible_requests() -> None:
 
 def test_elites_are_best_first_and_ties_keep_order() -> None:
     assert elites([1.0, 5.0, 5.0, 3.0], 3) == [1, 2, 3]
+
+
+def test_elites_are_ordered_by_fitness_then_index() -> None:
+    rng = RandomStream(3)
+    for _ in range(500):
+        fitness = [float(rng.below(5)) - 2.0 for _ in range(1 + rng.below(40))]
+        fitness[0] = -0.0 if fitness[0] == 0.0 else fitness[0]
+        expected = sorted(range(len(fitness)), key=lambda index: (-fitness[index], index))
+        count = 1 + rng.below(len(fitness))
+        assert elites(fitness, count) == expected[:count]

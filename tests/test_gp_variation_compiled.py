@@ -12,7 +12,7 @@ import pytest
 from evobt.gp.config import PRESETS, LearnConfig, make_config
 from evobt.gp.operators import ADD, CHANGE, DELETE, Operators
 from evobt.gp.selection import tournament
-from evobt.gp.variation import VARIATION_ENV, PythonVariation, make_variation
+from evobt.gp.variation import VARIATION_ENV, PythonVariation, make_tournament, make_variation
 from evobt.learn import learn
 from evobt.rng import RandomStream
 from evobt.tasks.pickplace.pools import pool
@@ -183,8 +183,11 @@ def test_make_variation_prefers_the_compiled_one_unless_told(monkeypatch: pytest
     assert isinstance(make_variation(config, vocabulary.conditions, vocabulary.actions), CompiledVariation)
     python = make_variation(config, vocabulary.conditions, vocabulary.actions, compiled=False)
     assert isinstance(python, PythonVariation)
+    assert make_tournament() is compiled.tournament
     monkeypatch.setenv(VARIATION_ENV, "python")
     assert isinstance(make_variation(config, vocabulary.conditions, vocabulary.actions), PythonVariation)
+    assert make_tournament() is tournament
+    assert make_tournament(compiled=True) is compiled.tournament
 
 
 def log_without_wall(folder: Path) -> list[list[str]]:

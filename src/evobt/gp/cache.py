@@ -12,7 +12,7 @@ scoring them one by one.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 
 from evobt.genome.tokens import Tree
 from evobt.rng import RandomStream
@@ -34,12 +34,22 @@ class FitnessCache:
 
     def request(self, genome: Tree, rng: RandomStream) -> None:
         """Schedule an evaluation if the genome is new, or if the 1/n² draw says so."""
-        count = self.counts.get(genome, 0)
-        if count and not (self.reevaluate and rng.random() < 1.0 / (count * count)):
-            return
-        self.counts[genome] = count + 1
-        self.sums.setdefault(genome, 0.0)
-        self._pending.append((genome, count))
+        self.request_all((genome,), rng)
+
+    def request_all(self, genomes: Iterable[Tree], rng: RandomStream) -> None:
+        """:meth:`request` for each genome in turn (one draw per cached genome if re-evaluating)."""
+        counts = self.counts
+        sums = self.sums
+        pending = self._pending
+        reevaluate = self.reevaluate
+        for genome in genomes:
+            count = counts.get(genome, 0)
+            if count and not (reevaluate and rng.random() < 1.0 / (count * count)):
+                continue
+            counts[genome] = count + 1
+            if not count:
+                sums.setdefault(genome, 0.0)
+            pending.append((genome, count))
 
     def resolve(self) -> None:
         """Score every pending evaluation in one batch."""
@@ -49,14 +59,20 @@ class FitnessCache:
         indices = [episode for _, episode in self._pending]
         fitness, _completed = self.scorer(genomes, indices)
         sums = self.sums
-        for genome, episode, value in zip(genomes, indices, fitness, strict=True):
+        for genome, value in zip(genomes, fitness, strict=True):
             sums[genome] += value
-            self.journal.append((genome, episode, value))
+        self.journal.extend(zip(genomes, indices, fitness, strict=True))
         self.episodes += len(genomes)
         self._pending.clear()
 
     def fitness(self, genome: Tree) -> float:
         return self.sums[genome] / self.counts[genome]
+
+    def fitness_of(self, genomes: Iterable[Tree]) -> list[float]:
+        """:meth:`fitness` of each genome, in order."""
+        sums = self.sums
+        counts = self.counts
+        return [sums[genome] / counts[genome] for genome in genomes]
 
     def evaluations(self, genome: Tree) -> int:
         return self.counts.get(genome, 0)

@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 from evobt.genome.tokens import Tree, tree_length
 from evobt.gp.cache import BatchScorer, FitnessCache
 from evobt.gp.config import LearnConfig
-from evobt.gp.selection import elites, tournament
-from evobt.gp.variation import MAX_ATTEMPTS, make_operators, make_variation
+from evobt.gp.selection import elites
+from evobt.gp.variation import MAX_ATTEMPTS, make_operators, make_tournament, make_variation
 from evobt.rng import RandomStream, mix64
 
 GP_STREAM_SALT = 0x6E0_6E0
@@ -59,6 +59,9 @@ class Evolution:
         self.conditions = conditions
         self.actions = actions
         self.variation = make_variation(config, conditions, actions)
+        self.tournament = make_tournament()
+        self.reevaluates = config.reevaluates
+        self.refuses_scored = config.fresh_offspring and not self.reevaluates
 
     def start(self, clock: Callable[[], float]) -> EvolutionState:
         """Generation 0: distinct random trees of the initial length, each scored once."""
@@ -73,11 +76,10 @@ class Evolution:
                     break
             seen.add(tree)
             population.append(tree)
-        cache = FitnessCache(self.scorer, self.config.reevaluates)
-        for tree in population:
-            cache.request(tree, rng)
+        cache = FitnessCache(self.scorer, self.reevaluates)
+        cache.request_all(population, rng)
         cache.resolve()
-        fitness = [cache.fitness(tree) for tree in population]
+        fitness = cache.fitness_of(population)
         state = EvolutionState(0, population, fitness, rng, cache, [])
         state.records.append(self._record(state, clock()))
         return state
@@ -92,24 +94,23 @@ class Evolution:
         rng = state.rng
         cache = state.cache
         population = state.population
-        if state.generation >= 1 and config.reevaluates:
-            for tree in population:
-                cache.request(tree, rng)
+        if state.generation >= 1 and self.reevaluates:
+            cache.request_all(population, rng)
             cache.resolve()
-            state.fitness = [cache.fitness(tree) for tree in population]
+            state.fitness = cache.fitness_of(population)
         fitness = state.fitness
-        scored = cache.counts if config.fresh_offspring and not config.reevaluates else None
+        scored = cache.counts if self.refuses_scored else None
         crossover_children, mutation_children = self.variation.offspring(population, fitness, rng, scored)
         offspring = crossover_children + mutation_children
-        for tree in offspring:
-            cache.request(tree, rng)
+        cache.request_all(offspring, rng)
         cache.resolve()
 
         selectable = population + offspring
-        selectable_fitness = fitness + [cache.fitness(tree) for tree in offspring]
+        selectable_fitness = fitness + cache.fitness_of(offspring)
         chosen = elites(selectable_fitness, config.n_elites)
-        rest = [index for index in range(len(selectable)) if index not in set(chosen)]
-        winners = tournament([selectable_fitness[index] for index in rest], config.population - len(chosen), rng)
+        elite = set(chosen)
+        rest = [index for index in range(len(selectable)) if index not in elite]
+        winners = self.tournament([selectable_fitness[index] for index in rest], config.population - len(chosen), rng)
         chosen += [rest[index] for index in winners]
         state.population = [selectable[index] for index in chosen]
         state.fitness = [selectable_fitness[index] for index in chosen]

@@ -41,5 +41,6 @@ def tournament(fitness: Sequence[float], n_winners: int, rng: RandomStream) -> l
 
 def elites(fitness: Sequence[float], count: int) -> list[int]:
     """Indices of the ``count`` fittest, best first; ties keep the earlier index."""
-    order = sorted(range(len(fitness)), key=lambda index: (-fitness[index], index))
+    # a stable sort keeps equal keys in index order, reversed or not
+    order = sorted(range(len(fitness)), key=fitness.__getitem__, reverse=True)
     return order[:count]

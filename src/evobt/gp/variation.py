@@ -19,7 +19,8 @@ definition whatever the configuration, for tests and for comparing the two.
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
+from types import ModuleType
 from typing import Protocol
 
 from evobt.genome.tokens import Tree
@@ -30,6 +31,8 @@ from evobt.rng import RandomStream
 
 MAX_ATTEMPTS = 100
 VARIATION_ENV = "EVOBT_VARIATION"
+
+Tournament = Callable[[Sequence[float], int, RandomStream], list[int]]
 
 
 class Variation(Protocol):
@@ -133,6 +136,19 @@ class PythonVariation:
         return ADD if draw < self._add_below else DELETE
 
 
+def _compiled(compiled: bool | None) -> ModuleType | None:
+    """:mod:`evobt.fast.variation` if asked for (or not refused and built), else None."""
+    if compiled is False or (compiled is None and os.environ.get(VARIATION_ENV, "").strip().lower() == "python"):
+        return None
+    try:
+        from evobt.fast import variation
+    except ImportError:
+        if compiled:
+            raise
+        return None
+    return variation
+
+
 def make_variation(
     config: LearnConfig, conditions: tuple[str, ...], actions: tuple[str, ...], compiled: bool | None = None
 ) -> Variation:
@@ -142,16 +158,16 @@ def make_variation(
     ``compiled`` is None) asks for the Python definition; ``compiled=True`` requires the
     compiled one and raises :class:`ImportError` without it.
     """
-    if compiled is None:
-        if os.environ.get(VARIATION_ENV, "").strip().lower() == "python":
-            return PythonVariation(config, conditions, actions)
-        try:
-            from evobt.fast.variation import CompiledVariation
-        except ImportError:
-            return PythonVariation(config, conditions, actions)
-        return CompiledVariation(config, conditions, actions)
-    if not compiled:
+    fast = _compiled(compiled)
+    if fast is None:
         return PythonVariation(config, conditions, actions)
-    from evobt.fast.variation import CompiledVariation
+    return fast.CompiledVariation(config, conditions, actions)
 
-    return CompiledVariation(config, conditions, actions)
+
+def make_tournament(compiled: bool | None = None) -> Tournament:
+    """:func:`~evobt.gp.selection.tournament`, compiled where built (same winners, same draws).
+
+    The choice follows the same rules as :func:`make_variation`.
+    """
+    fast = _compiled(compiled)
+    return tournament if fast is None else fast.tournament
