@@ -254,7 +254,8 @@ class LearningSession:
         best, fitness = state.best()
         path = self.folder.path
         write_best(path / "best.json", best, fitness, state.generation, state.cache.evaluations(best))
-        title = f"scenario {self.config.scenario}, {self.config.faults}, seed {self.config.seed}"
+        where = f"scenario {self.config.scenario}" if self.config.task == "pickplace" else self.task.name
+        title = f"{where}, {self.config.faults}, seed {self.config.seed}"
         write_curve(path / "curve.png", self.points, title)
         write_tree_picture(path / "tree.png", best)
         if final:
@@ -308,7 +309,8 @@ def _points_from_log(text: str) -> list[CurvePoint]:
 
 
 def default_folder(config: LearnConfig) -> Path:
-    return Path("runs") / f"scenario{config.scenario}-{config.faults}-seed{config.seed}"
+    where = f"scenario{config.scenario}" if config.task == "pickplace" else config.load_task().name
+    return Path("runs") / f"{where}-{config.faults}-seed{config.seed}"
 
 
 def learn(
