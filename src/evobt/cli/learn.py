@@ -32,7 +32,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--seed", type=whole_number(0, MAX_SEED), help="seed (default 0)")
     parser.add_argument("--preset", choices=tuple(PRESETS), help="parameter preset (default paper)")
     parser.add_argument("--config", type=Path, help="a TOML configuration (flags override it)")
-    parser.add_argument("--out", type=Path, help="run folder (default runs/scenarioS-FAULTS-seedN, or runs/TASK-FAULTS-seedN)")
+    parser.add_argument("--out", type=Path, help="run folder (default runs/scenarioS-FAULTS-seedN or runs/TASK-...)")
     parser.add_argument("--resume", type=Path, metavar="DIR", help="continue the run in DIR")
     parser.add_argument("--engine", default="auto", help="evaluator (default auto)")
     parser.add_argument(
