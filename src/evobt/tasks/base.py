@@ -8,10 +8,18 @@ A task gives
 - **score_episode**: one episode of a tree at a fault level, drawing every random number
   from the stream it is given, so that the same stream gives the same outcome.
 
+Optional attributes: ``noise_free(level) -> bool`` says which levels never fail (by
+default only a level named ``deterministic``; learning re-scores trees at the others),
+``pool_for(level) -> str`` picks a pool per level, and ``fitness_threshold`` is the
+fitness a run must reach to count as learnt in experiment reports.
+
 Most tasks are a simulator plus leaves plus a fitness: subclass :class:`SimulatorTask`
 and write ``reset``, ``make_behavior`` and ``outcome``; it runs the tree with evobt's
 tick engine (reactive Sequence and Fallback, :class:`~evobt.engine.EpisodeLimits`).
-:func:`evobt.check_task` tries a task and reports every mistake it finds in words.
+Keep no state from one episode to the next and draw random numbers only from the
+stream: then episode ``k`` is the same for every tree, in every process.
+:func:`evobt.check_task` tries a task and reports every mistake it finds in words;
+``docs/tasks.md`` builds a task from scratch.
 """
 
 from __future__ import annotations
