@@ -225,14 +225,10 @@ class _Watched:
         return status
 
 
-def _first_level(task: SimulatorTask) -> Any:
-    return task.fault_levels[task.default_faults]
-
-
 def _check_behaviors(task: SimulatorTask, pools: dict[str, tuple[str, ...]], leaves: tuple[str, ...],
                      report: _Report) -> bool:
     """Run random trees with watched leaves; False if the simulator cannot even start."""
-    level = _first_level(task)
+    level = task.fault_levels[task.default_faults]
     try:
         world = task.reset(level, RandomStream.for_episode(TREE_SEED, 0))
     except Exception as exc:

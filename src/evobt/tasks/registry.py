@@ -1,7 +1,7 @@
 """Finding a task by name: ``pickplace``, ``bricks``, or ``package.module:NAME`` of a user.
 
 ``NAME`` may be a Task object, a Task class, or a function returning a Task; it is
-called with no arguments. Loaded tasks are checked with :func:`evobt.check_task` unless
+called with no arguments. A user's task is checked with :func:`evobt.check_task` unless
 asked not to, and every problem is a one-line :class:`EvobtError`.
 """
 
@@ -20,6 +20,10 @@ BUILT_IN = {
 }
 
 
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
+
+
 def _import(spec: str) -> Any:
     module_name, _, attribute = spec.partition(":")
     if not module_name or not attribute:
@@ -29,9 +33,10 @@ def _import(spec: str) -> Any:
     try:
         module = importlib.import_module(module_name)
     except ImportError as exc:
-        raise EvobtError(f"cannot import task module {module_name!r}: {exc}") from None
+        raise EvobtError(f"cannot import task module {module_name!r}: {_one_line(exc)}") from None
     except Exception as exc:
-        raise EvobtError(f"task module {module_name!r} failed on import: {type(exc).__name__}: {exc}") from None
+        problem = f"{type(exc).__name__}: {_one_line(exc)}"
+        raise EvobtError(f"task module {module_name!r} failed on import: {problem}") from None
     try:
         return getattr(module, attribute)
     except AttributeError:
@@ -64,7 +69,7 @@ def load_task(spec: str, *, check: bool = True, **options: Any) -> Task:
         except EvobtError:
             raise
         except Exception as exc:
-            raise EvobtError(f"making task {spec!r} failed: {type(exc).__name__}: {exc}") from None
+            raise EvobtError(f"making task {spec!r} failed: {type(exc).__name__}: {_one_line(exc)}") from None
     else:
         if options:
             raise EvobtError(f"task {spec!r} takes no options (given: {', '.join(options)})")
