@@ -37,6 +37,10 @@ SLIP_GRIP_N = 0.25
 SWEEP_SCANS = 16
 SCAN_EVERY = 10
 LIFT_M = 0.1
+CLEAR_REACH_M = 0.15
+CLEAR_LIFT_M = 0.05
+PLACE_SHIFTS_M = ((0.0, 0.0), (0.065, 0.0), (-0.065, 0.0), (0.0, 0.065), (0.065, 0.065), (-0.065, 0.065))
+PLACE_CLEARANCE_M = 0.065
 
 
 def periods(seconds: float) -> range:
@@ -84,12 +88,18 @@ def _arm_path(world: MujocoWorld, target: ArmPose) -> Controller:
 
 
 def arm_to(world: MujocoWorld, target: ArmPose, name: str) -> Controller:
-    """An arm configuration: the gripper opens first (so a held cube is let go), then a joint-space path."""
+    """An arm configuration: the gripper opens first (so a held cube is let go); an extended hand
+    rises a little, then the reach changes, then the lift, so the hand never sweeps through
+    what lies on a table."""
     world.robot.set_fingers(FINGER_OPEN_M)
     world.grasped = None
     world.arm_mode = None
     for _ in periods(0.3):
         yield
+    start = world.robot.arm()
+    if start.reach > CLEAR_REACH_M:
+        yield from _arm_path(world, ArmPose(max(start.lift + CLEAR_LIFT_M, target.lift), start.reach))
+    yield from _arm_path(world, ArmPose(world.robot.arm().lift, target.reach))
     reached = yield from _arm_path(world, target)
     world.arm_mode = name if reached else None
     return reached
@@ -268,6 +278,39 @@ def _surface_below(world: MujocoWorld, cube: int) -> float:
     return distance - CUBE_HALF_M if distance >= 0 else math.inf
 
 
+def _make_room(world: MujocoWorld, cube: int) -> Controller:
+    """Choose where to set the held cube down beside, not onto, cubes the camera sees there:
+    a small turn of the base moves it sideways, a longer reach moves it away. Returns the
+    extra reach."""
+    robot = world.robot
+    x, y, _ = robot.pose()
+    held = world.cube_position(cube)
+    others = [
+        world.cube_position(k)[:2]
+        for k in range(len(world.cubes))
+        if k != cube and robot.sees(world.cube_position(k), world.cube_geoms[k])
+    ]
+    dx, dy = held[0] - x, held[1] - y
+    radius = math.hypot(dx, dy)
+    for side, further in PLACE_SHIFTS_M:
+        angle = side / radius
+        scale = (radius + further) / radius
+        c, s = math.cos(angle) * scale, math.sin(angle) * scale
+        spot = (x + c * dx - s * dy, y + s * dx + c * dy)
+        if all(math.dist(spot, other) > PLACE_CLEARANCE_M for other in others):
+            break
+    else:
+        return 0.0
+    start = robot.pose()[2]
+    for _ in periods(3.0):
+        error = wrap(start + angle - robot.pose()[2])
+        if abs(error) < 0.005:
+            break
+        robot.drive(0.0, float(np.clip(3.0 * error, -0.4, 0.4)))
+        yield
+    return further
+
+
 def place(world: MujocoWorld, jam: bool) -> Controller:
     """Lower the held cube onto the surface below, open, back away; fails if nothing is below."""
     robot = world.robot
@@ -279,8 +322,11 @@ def place(world: MujocoWorld, jam: bool) -> Controller:
     if drop > 0.3:
         yield
         return False
+    further = yield from _make_room(world, cube)
     arm = robot.arm()
-    yield from _arm_path(world, ArmPose(arm.lift - drop + 0.004, arm.reach))
+    if further:
+        yield from _arm_path(world, ArmPose(arm.lift, arm.reach + further))
+    yield from _arm_path(world, ArmPose(arm.lift - drop + 0.004, arm.reach + further))
     if not jam:
         robot.set_fingers(FINGER_OPEN_M)
     for _ in periods(0.6):

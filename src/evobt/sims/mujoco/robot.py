@@ -107,6 +107,9 @@ class Robot:
         self.camera = int(model.camera("head_cam").id)
         self.pads = (int(model.geom("pad_left").id), int(model.geom("pad_right").id))
         self.ray_groups = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)
+        self.view_groups = np.array([1, 0, 1, 0, 0, 0], dtype=np.uint8)
+        """What can hide a cube from the camera: the world and other cubes, not the robot's own
+        thin arm (image segmentation masks it out)."""
 
     # ----- state -----
 
@@ -198,7 +201,8 @@ class Robot:
         return dist
 
     def sees(self, point: np.ndarray, geom_id: int, max_range: float = 2.5) -> bool:
-        """Whether ``point`` (the centre of geom ``geom_id``) is inside the head camera's view and unoccluded."""
+        """Whether ``point`` (the centre of geom ``geom_id``) is inside the head camera's view, not hidden
+        behind the world or another cube."""
         position = self.data.cam_xpos[self.camera]
         frame = self.data.cam_xmat[self.camera].reshape(3, 3)
         local = frame.T @ (point - position)
@@ -209,7 +213,7 @@ class Robot:
         if abs(local[1]) > half * depth or abs(local[0]) > half * depth * 4 / 3:
             return False
         hit = np.zeros(1, dtype=np.int32)
-        self.mj.mj_ray(self.model, self.data, position, point - position, None, 1, -1, hit, None)
+        self.mj.mj_ray(self.model, self.data, position, point - position, self.view_groups, 1, -1, hit, None)
         return int(hit[0]) == geom_id
 
 
