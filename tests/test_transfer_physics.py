@@ -119,3 +119,12 @@ def test_importing_evobt_and_its_cli_does_not_import_mujoco() -> None:
     code = "import sys, evobt, evobt.cli; evobt.cli.build_parser(); print('mujoco' in sys.modules)"
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert result.stdout.strip() == "False"
+
+
+def test_three_cubes_end_side_by_side_on_the_goal() -> None:
+    """Scenario 3: every cube must rest on the place table near the goal, so a place sets a
+    cube down beside those already there instead of onto them."""
+    picks = " ".join(f"f( cube{k}_placed? s( up tuck move_pick{k} down pick ) )" for k in range(3))
+    tree = f"f( task_done? s( localise f( have_block? s( {picks} ) ) up move_place down place ) )"
+    outcome = mujoco_episode(read_tree(tree, VOCABULARY), 3, DETERMINISTIC, RandomStream.for_episode(0, 0))
+    assert outcome.completed

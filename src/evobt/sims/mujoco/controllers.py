@@ -179,7 +179,7 @@ def navigate(world: MujocoWorld, target: tuple[float, float], yaw: float, faults
                 return False
             if lost_pending and travelled >= length / 2:
                 lost_pending = False
-                pf.particles[:, :2] += world.rng.uniform(1.5, 2.5, 2)
+                pf.shift(*world.rng.uniform(1.5, 2.5, 2))
             error = wrap(math.atan2(dy, dx) - heading)
             forward = SPEED * max(0.0, math.cos(error)) if abs(error) < 0.6 else 0.0
             if final:

@@ -4,8 +4,9 @@ The map is the layout's boxes (what a robot would have from a floor plan); the
 measurements are MuJoCo ray casts (:meth:`Robot.range_scan`). ``start_global`` spreads
 particles over the free floor with unknown heading; each scan taken while the base
 turns re-weights and resamples them, with a likelihood that starts wide and narrows so
-the cloud can gather on the right pose. After convergence the filter tracks with fewer
-particles; a run of poorly matching scans marks it lost.
+the cloud can gather on the right pose; at the end the best hypotheses are checked
+against the whole sweep (:meth:`ParticleFilter.settle`). After convergence the filter
+tracks with fewer particles; a run of poorly matching scans marks it lost.
 """
 
 from __future__ import annotations
@@ -102,14 +103,6 @@ class ParticleFilter:
         yaw = math.atan2(float(w @ np.sin(self.particles[:, 2])), float(w @ np.cos(self.particles[:, 2])))
         return x, y, yaw
 
-    def spread(self) -> tuple[float, float]:
-        """Position standard deviation (m) and circular heading spread (rad)."""
-        x, y, _ = self.estimate()
-        w = self.weights
-        d2 = (self.particles[:, 0] - x) ** 2 + (self.particles[:, 1] - y) ** 2
-        r = math.hypot(float(w @ np.sin(self.particles[:, 2])), float(w @ np.cos(self.particles[:, 2])))
-        return math.sqrt(float(w @ d2)), math.sqrt(max(0.0, -2.0 * math.log(max(r, 1e-12))))
-
     # ----- updates -----
 
     def start_global(self) -> None:
@@ -199,6 +192,11 @@ class ParticleFilter:
         self.weights = np.full(TRACK_PARTICLES, 1.0 / TRACK_PARTICLES)
         self.poor_scans = 0
         return self.converged
+
+    def shift(self, dx: float, dy: float) -> None:
+        """Move the whole belief, as a burst of wrong odometry would."""
+        self.particles[:, 0] += dx
+        self.particles[:, 1] += dy
 
     def lose(self) -> None:
         self.converged = False

@@ -121,21 +121,11 @@ class Robot:
         q = self.data.qpos
         q[self.qpos["base_x"]], q[self.qpos["base_y"]], q[self.qpos["base_yaw"]] = x, y, yaw
 
-    def base_velocity(self) -> tuple[float, float]:
-        """Forward speed and yaw rate, as wheel odometry would measure them."""
-        v = self.data.qvel
-        x, y, yaw = self.pose()
-        vx, vy = v[self.qvel["base_x"]], v[self.qvel["base_y"]]
-        return float(vx * math.cos(yaw) + vy * math.sin(yaw)), float(v[self.qvel["base_yaw"]])
-
     def joint(self, name: str) -> float:
         return float(self.data.qpos[self.qpos[name]])
 
     def arm(self) -> ArmPose:
         return ArmPose(self.joint("arm_lift"), self.joint("arm_reach"))
-
-    def finger_gap(self) -> float:
-        return self.joint("finger_left") + self.joint("finger_right")
 
     # ----- commands -----
 

@@ -69,7 +69,6 @@ def _walls() -> list[Box]:
     ]
 
 
-PICK_TABLE_POSES = world.PICK_TABLES
 TABLES = (
     _table("pick_table0", world.PICK_TABLE_0, "0.55 0.4 0.25 1"),
     _table("pick_table1", world.PICK_TABLE_1, "0.55 0.4 0.25 1"),
