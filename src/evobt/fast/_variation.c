@@ -15,6 +15,7 @@
 #include <string.h>
 
 enum { SEQ = 0, FAL = 1, UPC = 2, FIRST_LEAF = 3 };
+enum { KIND_CONTROL, KIND_UP, KIND_CONDITION, KIND_ACTION };
 #define DUMMY (-1)
 #define MAX_CODES 256
 
@@ -133,10 +134,21 @@ typedef struct {
     Py_ssize_t n_nodes;
 } Genome;
 
+/* Eight tokens per multiply, then a SplitMix64-style finish so the low bits index well. */
 static uint64_t hash_codes(const uint8_t *codes, Py_ssize_t size) {
-    uint64_t h = 0xCBF29CE484222325ULL ^ (uint64_t)size;
-    for (Py_ssize_t k = 0; k < size; k++) h = (h ^ codes[k]) * 0x100000001B3ULL;
-    return h ^ (h >> 29);
+    uint64_t h = 0x9E3779B97F4A7C15ULL ^ (uint64_t)size, word = 0;
+    Py_ssize_t k = 0;
+    for (; k + 8 <= size; k += 8) {
+        memcpy(&word, codes + k, 8);
+        h = (h ^ word) * 0xBF58476D1CE4E5B9ULL;
+        h ^= h >> 31;
+    }
+    word = 0;
+    for (; k < size; k++) word = (word << 8) | codes[k];
+    h = (h ^ word) * 0x94D049BB133111EBULL;
+    h ^= h >> 29;
+    h *= 0xBF58476D1CE4E5B9ULL;
+    return h ^ (h >> 32);
 }
 
 static int compute_info(Genome *g) {
@@ -298,6 +310,7 @@ typedef struct {
     int n_conditions, n_actions;
     double control_probability, condition_probability, change_below, add_below;
     Py_ssize_t crossover_parents, crossover_rounds, mutation_parents, mutation_offspring, max_attempts;
+    uint8_t kind[MAX_CODES]; /* KIND_* of each code */
     KnownSet known;          /* genomes found in known_source */
     PyObject *known_source;  /* the ``scored`` mapping they were found in */
     Py_ssize_t known_length; /* its length then */
@@ -339,40 +352,46 @@ static uint8_t random_node(Call *c) {
     return random_leaf(c);
 }
 
-static int is_valid(const VariationObject *v, const uint8_t *tree, Py_ssize_t size, uint8_t *stack) {
-    if (size == 0) return 0;
-    uint8_t first = tree[0];
-    if (size == 1) return is_action(v, first) || is_condition(v, first);
-    if (!is_control(first)) return 0;
-    Py_ssize_t depth = 0;
-    int previous = -1;
-    for (Py_ssize_t index = 0; index < size; index++) {
+/* StructureChecker.is_valid over pool codes. Once the root is open, the depth is zero
+ * only after its ")", which must be the last token, so the checks for a node outside
+ * the root never fire; and the open control nodes alternate in kind (each was checked
+ * against its parent), so the innermost one's kind follows from the root and the depth. */
+static int is_valid(const VariationObject *v, const uint8_t *tree, Py_ssize_t size) {
+    if (size <= 1) return size == 1 && tree[0] >= FIRST_LEAF;
+    uint8_t root = tree[0];
+    if (root != SEQ && root != FAL) return 0;
+    const uint8_t *kind = v->kind;
+    Py_ssize_t depth = 1, last = size - 1;
+    uint8_t previous = root;
+    for (Py_ssize_t index = 1; index < size; index++) {
         uint8_t token = tree[index];
-        if (is_control(token)) {
-            if (depth) {
-                if (stack[depth - 1] == token) return 0;
-            } else if (index) {
-                return 0;
-            }
-            stack[depth++] = token;
-        } else if (token == UPC) {
-            if (!depth || (previous >= 0 && (is_control((uint8_t)previous) || is_condition(v, (uint8_t)previous))))
-                return 0;
-            depth--;
-            if (!depth && index != size - 1) return 0;
-        } else if (is_condition(v, token)) {
-            if (token == previous || !depth) return 0;
-        } else if (!is_action(v, token) || !depth) {
-            return 0;
+        switch (kind[token]) {
+        case KIND_CONTROL:
+            if (token == (root ^ (uint8_t)((depth - 1) & 1))) return 0;
+            depth++;
+            break;
+        case KIND_UP:
+            if (kind[previous] == KIND_CONTROL || kind[previous] == KIND_CONDITION) return 0;
+            if (--depth == 0 && index != last) return 0;
+            break;
+        case KIND_CONDITION:
+            if (token == previous) return 0;
+            break;
+        default:
+            break;
         }
         previous = token;
     }
     return depth == 0;
 }
 
-/* Builders write into ``out`` and return the new length. */
+/* Builders write into ``out`` and return the new length. Copies go eight bytes at a time
+ * (trees are short): a source may be read and ``out`` written up to SLACK bytes past
+ * the end, so population codes and scratch buffers are allocated with that much room. */
+#define SLACK 8
+
 static inline Py_ssize_t put(uint8_t *out, Py_ssize_t at, const uint8_t *from, Py_ssize_t start, Py_ssize_t end) {
-    if (end > start) memcpy(out + at, from + start, (size_t)(end - start));
+    for (Py_ssize_t k = start; k < end; k += 8) memcpy(out + at + (k - start), from + k, 8);
     return at + (end > start ? end - start : 0);
 }
 
@@ -672,7 +691,6 @@ static int make_mutants(Call *c, const double *fitness, Py_ssize_t count) {
     Py_ssize_t n_parents = v->mutation_parents;
     if (n_parents < 1) return 0;
     if (tournament(fitness, count, n_parents, &c->rng, c->work) < 0) return -1;
-    uint8_t *stack = c->scratch_b;
     for (Py_ssize_t p = 0; p < n_parents; p++) {
         Genome *parent = &c->population[c->work[p]];
         if (parent_ready(parent) < 0) return -1;
@@ -688,7 +706,7 @@ static int make_mutants(Call *c, const double *fitness, Py_ssize_t count) {
                 else
                     size = delete(c, parent, out);
                 if (size < 0 || (size == parent->size && memcmp(out, parent->codes, (size_t)size) == 0) ||
-                    !is_valid(v, out, size, stack))
+                    !is_valid(v, out, size))
                     continue;
                 uint64_t hash = hash_codes(out, size);
                 if (set_contains(&c->present, out, size, hash)) continue;
@@ -717,7 +735,7 @@ static int encode_population(Call *c, PyObject *population) {
         Py_ssize_t size = PyTuple_GET_SIZE(tree);
         if (size == 0) return 0;
         Genome *g = &c->population[k];
-        g->codes = PyMem_Malloc(size);
+        g->codes = PyMem_Malloc(size + SLACK);
         if (!g->codes) {
             PyErr_NoMemory();
             return -1;
@@ -734,8 +752,8 @@ static int encode_population(Call *c, PyObject *population) {
         if (size > longest) longest = size;
     }
     /* crossover children are at most as long as two parents; mutants add at most 3 tokens */
-    c->scratch_a = PyMem_Malloc(2 * longest + 8);
-    c->scratch_b = PyMem_Malloc(2 * longest + 8);
+    c->scratch_a = PyMem_Malloc(2 * longest + 8 + SLACK);
+    c->scratch_b = PyMem_Malloc(2 * longest + 8 + SLACK);
     if (!c->scratch_a || !c->scratch_b) {
         PyErr_NoMemory();
         return -1;
@@ -880,6 +898,11 @@ static PyObject *variation_new(PyTypeObject *type, PyObject *args, PyObject *kwa
     v->mutation_offspring = mo;
     v->max_attempts = attempts;
     v->known.mask = -1;
+    for (Py_ssize_t k = 0; k < MAX_CODES; k++)
+        v->kind[k] = k <= FAL                      ? KIND_CONTROL
+                     : k == UPC                    ? KIND_UP
+                     : k < FIRST_LEAF + n_conditions ? KIND_CONDITION
+                                                   : KIND_ACTION;
     return (PyObject *)v;
 }
 
