@@ -133,6 +133,7 @@ class LearningTiming:
     episodes: int = 0
     evaluation_seconds: float = 0.0
     skipped: str = ""
+    variation: str = ""
 
     @property
     def rate(self) -> float:
@@ -145,6 +146,7 @@ def learning_timing(faults: str, generations: int, engine: str) -> LearningTimin
         from evobt.gp.config import LearnConfig
         from evobt.gp.loop import Evolution
         from evobt.gp.scoring import make_scorer
+        from evobt.gp.variation import PythonVariation
         from evobt.tasks.pickplace.pools import pool
 
         config = LearnConfig(scenario=1, faults=faults, generations=generations, seed=SEED)
@@ -167,7 +169,8 @@ def learning_timing(faults: str, generations: int, engine: str) -> LearningTimin
         seconds = time.perf_counter() - start
     except (ImportError, AttributeError, TypeError) as exc:
         return LearningTiming(faults, generations, skipped=f"evobt.gp not usable here ({exc})")
-    return LearningTiming(faults, state.generation + 1, seconds, state.cache.episodes, evaluation[0])
+    variation = "Python" if isinstance(evolution.variation, PythonVariation) else "compiled"
+    return LearningTiming(faults, state.generation + 1, seconds, state.cache.episodes, evaluation[0], "", variation)
 
 
 def learn_process_seconds(faults: str, generations: int, engine: str) -> float | None:

@@ -55,7 +55,8 @@ def rows(results: Results) -> list[tuple[str, ...]]:
     else:
         table.append(
             (
-                f"generations/s of a learning run ({results.plan.generations} generations)",
+                f"generations/s of a learning run ({results.plan.generations} generations, "
+                f"{learning[LEVELS[0]].variation} variation)",
                 *(f"{learning[level].rate:,.0f} ({learning[level].seconds:.1f} s)" for level in LEVELS),
             )
         )
@@ -120,8 +121,9 @@ def markdown(results: Results, command: str) -> str:
         "- Authors' code: the paper's implementation (py_trees 0.6) was quoted at 500 to 1200 episodes/s on this "
         "kind of machine; it is not run here.",
         "- Learning: the GP loop of `evobt.gp` in-process (operators, cache, batch evaluation with the fastest "
-        "engine), paper settings, scenario 1; the `evobt learn` row, when present, is a whole process with its "
-        "run folder and final evaluation.",
+        "engine), paper settings, scenario 1; offspring come from the compiled variation where it is built "
+        "(`EVOBT_VARIATION=python` times the Python definition, same results); the `evobt learn` row, when "
+        "present, is a whole process with its run folder and final evaluation.",
         "",
     ]
     return "\n".join(lines)
