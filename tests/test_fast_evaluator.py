@@ -24,7 +24,7 @@ from evobt.tasks.pickplace.behaviors import VOCABULARY
 from evobt.tasks.pickplace.faults import FAULT_LEVELS
 from evobt.tasks.pickplace.settings import PickPlaceSettings
 
-fast = pytest.importorskip("evobt.fast", reason="the compiled evaluator was not built", exc_type=ImportError)
+fast = pytest.importorskip("evobt.fast.evaluator", reason="the compiled evaluator was not built", exc_type=ImportError)
 
 LEAVES = VOCABULARY.leaves
 REFERENCE_TREES = [

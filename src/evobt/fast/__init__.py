@@ -1,9 +1,10 @@
-"""The compiled evaluator: the whole pick-and-place episode loop in C, registered as "fast".
+"""Compiled code: the pick-and-place evaluator "fast" here, the GP's variation in :mod:`.variation`.
 
-It gives the same results as the readable ``reference`` engine, bit for bit (the
-differential tests compare them tree by tree), over a hundred times faster. Importing
-this package raises :class:`ImportError` when the extension was not built; evobt then
-runs on ``reference``.
+The evaluator runs the whole episode loop in C and gives the same results as the
+readable ``reference`` engine, bit for bit (the differential tests compare them tree by
+tree), over a hundred times faster. Each extension is optional: when the evaluator's was
+not built, this package still imports but has none of the names below, and evobt runs on
+``reference``.
 
 API (``settings`` is a :class:`~evobt.tasks.pickplace.settings.PickPlaceSettings`; a tree
 is a sequence of tokens, or the ``bytes`` of :func:`encode`, which skips the token look-up):
@@ -27,6 +28,13 @@ not depend on batching or order. The GIL is released while episodes run, so thre
 scoring separate batches use separate cores.
 """
 
-from evobt.fast.evaluator import TOKENS, FastEvaluator, decode, encode, score_batch, score_each
+import contextlib
 
-__all__ = ["TOKENS", "FastEvaluator", "decode", "encode", "score_batch", "score_each"]
+# Not built: ``from evobt.fast import FastEvaluator`` raises ImportError, the other modules still load.
+with contextlib.suppress(ImportError):
+    from evobt.fast.evaluator import TOKENS as TOKENS
+    from evobt.fast.evaluator import FastEvaluator as FastEvaluator
+    from evobt.fast.evaluator import decode as decode
+    from evobt.fast.evaluator import encode as encode
+    from evobt.fast.evaluator import score_batch as score_batch
+    from evobt.fast.evaluator import score_each as score_each
