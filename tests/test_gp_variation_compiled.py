@@ -151,8 +151,10 @@ def outcome(variation: object, population: list[tuple[str, ...]], fitness: list[
         [("s(", "up", "jump", ")"), ("f(", "task_done?", "pick", ")"), ("down",), ("s(", "pick", "place", ")")],
         [("s(", "up", ")", "down"), ("f(", "task_done?", "pick", ")"), ("down",), ("s(", "pick", "place", ")")],
         [("s(", "up", "down", ")"), ("f(", "task_done?", "pick", ")"), ("down",)],
+        [("s(", "up", "down", ")"), ["f(", "task_done?", "pick", ")"], ("down",), ("s(", "pick", "place", ")")],
+        (("s(", "up", "down", ")"), ("f(", "task_done?", "pick", ")"), ("down",), ("s(", "pick", "place", ")")),
     ],
-    ids=["foreign-token", "two-roots", "fitness-longer"],
+    ids=["foreign-token", "two-roots", "fitness-longer", "list-tree", "tuple-population"],
 )
 def test_populations_the_compiled_code_does_not_handle_go_to_the_python_definition(
     population: list[tuple[str, ...]],

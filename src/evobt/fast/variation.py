@@ -48,7 +48,7 @@ class CompiledVariation:
     def offspring(
         self, population: list[Tree], fitness: Sequence[float], rng: RandomStream, scored: Mapping[Tree, int] | None
     ) -> tuple[list[Tree], list[Tree]]:
-        made = self._c.offspring(population, fitness, rng, scored)
+        made = self._c.offspring(population if type(population) is list else list(population), fitness, rng, scored)
         if made is None:
             return self._python.offspring(population, list(fitness), rng, scored)
         return made
