@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import random
+import sys
 from pathlib import Path
 
 import pytest
@@ -190,6 +191,17 @@ def test_make_variation_prefers_the_compiled_one_unless_told(monkeypatch: pytest
     assert isinstance(make_variation(config, vocabulary.conditions, vocabulary.actions), PythonVariation)
     assert make_tournament() is tournament
     assert make_tournament(compiled=True) is compiled.tournament
+
+
+def test_without_the_extension_the_python_definition_is_used(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv(VARIATION_ENV, raising=False)
+    monkeypatch.setitem(sys.modules, "evobt.fast.variation", None)
+    config = make_config({})
+    vocabulary = pool("scenario1").vocabulary
+    assert isinstance(make_variation(config, vocabulary.conditions, vocabulary.actions), PythonVariation)
+    assert make_tournament() is tournament
+    with pytest.raises(ImportError):
+        make_variation(config, vocabulary.conditions, vocabulary.actions, compiled=True)
 
 
 def log_without_wall(folder: Path) -> list[list[str]]:

@@ -18,6 +18,7 @@ definition whatever the configuration, for tests and for comparing the two.
 
 from __future__ import annotations
 
+import importlib
 import os
 from collections.abc import Callable, Mapping, Sequence
 from types import ModuleType
@@ -141,12 +142,11 @@ def _compiled(compiled: bool | None) -> ModuleType | None:
     if compiled is False or (compiled is None and os.environ.get(VARIATION_ENV, "").strip().lower() == "python"):
         return None
     try:
-        from evobt.fast import variation
+        return importlib.import_module("evobt.fast.variation")
     except ImportError:
         if compiled:
             raise
         return None
-    return variation
 
 
 def make_variation(
