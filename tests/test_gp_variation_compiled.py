@@ -10,10 +10,12 @@ from pathlib import Path
 
 import pytest
 
+from evobt.gp.cache import FitnessCache
+from evobt.gp.compiled import VARIATION_ENV
 from evobt.gp.config import PRESETS, LearnConfig, make_config
 from evobt.gp.operators import ADD, CHANGE, DELETE, Operators
 from evobt.gp.selection import tournament
-from evobt.gp.variation import VARIATION_ENV, PythonVariation, make_tournament, make_variation
+from evobt.gp.variation import PythonVariation, make_tournament, make_variation
 from evobt.learn import learn
 from evobt.rng import RandomStream
 from evobt.tasks.pickplace.pools import pool
@@ -177,6 +179,30 @@ def test_the_compiled_tournament_draws_and_picks_like_the_python_one() -> None:
         assert fast_rng.state == python_rng.state
     with pytest.raises(ValueError, match="cannot pick 4 winners from 3 entrants"):
         compiled.tournament([1.0, 2.0, 3.0], 4, RandomStream(0))
+
+
+@pytest.mark.parametrize("reevaluate", [True, False])
+def test_compiled_cache_requests_draw_and_schedule_like_the_python_loop(reevaluate: bool) -> None:
+    rng = random.Random(int(reevaluate))
+    trees = [("s(", "up", action, ")") for action in pool("scenario1").vocabulary.actions] + [("down",), ("up",)]
+    caches = [FitnessCache(lambda *_: ([], []), reevaluate, compiled=flag) for flag in (False, True)]
+    streams = [RandomStream(11), RandomStream(11)]
+    for _ in range(300):
+        genomes = [rng.choice(trees) for _ in range(rng.randint(0, 12))]
+        for cache, stream in zip(caches, streams, strict=True):
+            cache.request_all(genomes, stream)
+        python, fast = caches
+        assert (fast.counts, fast.sums, fast._pending, streams[1].state) == (
+            python.counts,
+            python.sums,
+            python._pending,
+            streams[0].state,
+        )
+        if rng.random() < 0.3:
+            for cache in caches:
+                cache._pending.clear()
+    highest = max(caches[0].counts.values())
+    assert highest >= 2 if reevaluate else highest == 1
 
 
 def test_make_variation_prefers_the_compiled_one_unless_told(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -1,5 +1,7 @@
 /* The GP's offspring-making, compiled: the same draws and the same offspring as
- * evobt.gp.variation.PythonVariation, on trees of small integer token codes.
+ * evobt.gp.variation.PythonVariation, on trees of small integer token codes. The
+ * knockout tournament and the fitness cache's requests, which draw from the same
+ * stream, are here too.
  *
  * Codes: 0 "s(", 1 "f(", 2 ")", then the pool's conditions, then its actions (the
  * order of the ``tokens`` tuple given to Variation()). Every operator below mirrors its
@@ -954,14 +956,54 @@ static PyObject *py_tournament(PyObject *self, PyObject *args) {
     return result;
 }
 
+/* FitnessCache.request_all: a new genome is scheduled; a cached one after n evaluations
+ * only if re-evaluating and a draw falls below 1/n². */
+static PyObject *py_request_all(PyObject *self, PyObject *args) {
+    PyObject *counts, *sums, *pending, *genomes, *rng;
+    int reevaluate;
+    if (!PyArg_ParseTuple(args, "O!O!O!OOp", &PyDict_Type, &counts, &PyDict_Type, &sums, &PyList_Type, &pending,
+                          &genomes, &rng, &reevaluate))
+        return NULL;
+    PyObject *seq = PySequence_Fast(genomes, "genomes must be a sequence");
+    if (!seq) return NULL;
+    Rng r;
+    PyObject *zero = PyFloat_FromDouble(0.0);
+    int failed = !zero || read_state(rng, &r) < 0;
+    for (Py_ssize_t k = 0; !failed && k < PySequence_Fast_GET_SIZE(seq); k++) {
+        PyObject *genome = PySequence_Fast_GET_ITEM(seq, k);
+        PyObject *known = PyDict_GetItemWithError(counts, genome);
+        long long count = 0;
+        if (known) count = PyLong_AsLongLong(known);
+        if (PyErr_Occurred()) {
+            failed = 1;
+            break;
+        }
+        if (count && !(reevaluate && rng_random(&r) < 1.0 / ((double)count * (double)count))) continue;
+        PyObject *next = PyLong_FromLongLong(count + 1);
+        PyObject *entry = next ? Py_BuildValue("(OL)", genome, count) : NULL;
+        failed = !entry || PyDict_SetItem(counts, genome, next) < 0 ||
+                 (!count && !PyDict_SetDefault(sums, genome, zero)) || PyList_Append(pending, entry) < 0;
+        Py_XDECREF(next);
+        Py_XDECREF(entry);
+    }
+    if (!failed && write_state(rng, &r) < 0) failed = 1;
+    Py_XDECREF(zero);
+    Py_DECREF(seq);
+    if (failed) return NULL;
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef module_methods[] = {
     {"tournament", py_tournament, METH_VARARGS,
      "tournament(fitness, n_winners, rng) -> winner indices, as evobt.gp.selection.tournament"},
+    {"request_all", py_request_all, METH_VARARGS,
+     "request_all(counts, sums, pending, genomes, rng, reevaluate): FitnessCache.request_all on its dicts and list"},
     {NULL, NULL, 0, NULL},
 };
 
 static struct PyModuleDef module = {
-    PyModuleDef_HEAD_INIT, "_variation", "The GP's offspring-making, compiled.", -1, module_methods,
+    PyModuleDef_HEAD_INIT, "_variation", "The GP's inner loops (offspring, tournament, cache requests), compiled.", -1,
+    module_methods,
 };
 
 PyMODINIT_FUNC PyInit__variation(void) {

@@ -22,6 +22,9 @@ from evobt.rng import RandomStream
 
 tournament = _c.tournament
 """The knockout tournament of :func:`evobt.gp.selection.tournament`, compiled: same winners, same draws."""
+request_all = _c.request_all
+"""``request_all(counts, sums, pending, genomes, rng, reevaluate)``: the loop of
+:meth:`evobt.gp.cache.FitnessCache.request_all` on the cache's dicts and pending list."""
 
 
 class CompiledVariation:

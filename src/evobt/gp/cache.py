@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Sequence
 
 from evobt.genome.tokens import Tree
+from evobt.gp.compiled import compiled_module
 from evobt.rng import RandomStream
 
 BatchScorer = Callable[[Sequence[Tree], Sequence[int]], tuple[Sequence[float], Sequence[bool]]]
@@ -23,7 +24,7 @@ BatchScorer = Callable[[Sequence[Tree], Sequence[int]], tuple[Sequence[float], S
 class FitnessCache:
     """Sums and counts of evaluations per genome, plus the pending batch."""
 
-    def __init__(self, scorer: BatchScorer, reevaluate: bool) -> None:
+    def __init__(self, scorer: BatchScorer, reevaluate: bool, compiled: bool | None = None) -> None:
         self.scorer = scorer
         self.reevaluate = reevaluate
         self.sums: dict[Tree, float] = {}
@@ -31,13 +32,21 @@ class FitnessCache:
         self.episodes = 0
         self.journal: list[tuple[Tree, int, float]] = []
         self._pending: list[tuple[Tree, int]] = []
+        fast = compiled_module(compiled)
+        self._compiled_requests = None if fast is None else fast.request_all
 
     def request(self, genome: Tree, rng: RandomStream) -> None:
         """Schedule an evaluation if the genome is new, or if the 1/n² draw says so."""
         self.request_all((genome,), rng)
 
     def request_all(self, genomes: Iterable[Tree], rng: RandomStream) -> None:
-        """:meth:`request` for each genome in turn (one draw per cached genome if re-evaluating)."""
+        """:meth:`request` for each genome in turn (one draw per cached genome if re-evaluating).
+
+        The compiled loop, where built, does the same on the same dicts.
+        """
+        if self._compiled_requests is not None and type(self.counts) is dict and type(self.sums) is dict:
+            self._compiled_requests(self.counts, self.sums, self._pending, genomes, rng, self.reevaluate)
+            return
         counts = self.counts
         sums = self.sums
         pending = self._pending

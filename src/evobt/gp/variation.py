@@ -13,25 +13,23 @@ after :data:`MAX_ATTEMPTS` in a row the slot stays empty.
 (:mod:`evobt.fast.variation`, where built) gives the same offspring and leaves the random
 stream in the same state; :func:`make_variation` prefers it. Setting the environment
 variable ``EVOBT_VARIATION=python`` (or passing ``compiled=False``) selects the Python
-definition whatever the configuration, for tests and for comparing the two.
+definition whatever the configuration, for tests and for comparing the two (see
+:mod:`evobt.gp.compiled`).
 """
 
 from __future__ import annotations
 
-import importlib
-import os
 from collections.abc import Callable, Mapping, Sequence
-from types import ModuleType
 from typing import Protocol
 
 from evobt.genome.tokens import Tree
+from evobt.gp.compiled import compiled_module
 from evobt.gp.config import LearnConfig
 from evobt.gp.operators import ADD, CHANGE, DELETE, Operators
 from evobt.gp.selection import tournament
 from evobt.rng import RandomStream
 
 MAX_ATTEMPTS = 100
-VARIATION_ENV = "EVOBT_VARIATION"
 
 Tournament = Callable[[Sequence[float], int, RandomStream], list[int]]
 
@@ -137,18 +135,6 @@ class PythonVariation:
         return ADD if draw < self._add_below else DELETE
 
 
-def _compiled(compiled: bool | None) -> ModuleType | None:
-    """:mod:`evobt.fast.variation` if asked for (or not refused and built), else None."""
-    if compiled is False or (compiled is None and os.environ.get(VARIATION_ENV, "").strip().lower() == "python"):
-        return None
-    try:
-        return importlib.import_module("evobt.fast.variation")
-    except ImportError:
-        if compiled:
-            raise
-        return None
-
-
 def make_variation(
     config: LearnConfig, conditions: tuple[str, ...], actions: tuple[str, ...], compiled: bool | None = None
 ) -> Variation:
@@ -156,9 +142,9 @@ def make_variation(
 
     ``compiled=False`` (or the environment variable ``EVOBT_VARIATION=python`` when
     ``compiled`` is None) asks for the Python definition; ``compiled=True`` requires the
-    compiled one and raises :class:`ImportError` without it.
+    compiled one and raises :class:`ImportError` without it (:mod:`evobt.gp.compiled`).
     """
-    fast = _compiled(compiled)
+    fast = compiled_module(compiled)
     if fast is None:
         return PythonVariation(config, conditions, actions)
     return fast.CompiledVariation(config, conditions, actions)
@@ -169,5 +155,5 @@ def make_tournament(compiled: bool | None = None) -> Tournament:
 
     The choice follows the same rules as :func:`make_variation`.
     """
-    fast = _compiled(compiled)
+    fast = compiled_module(compiled)
     return tournament if fast is None else fast.tournament
