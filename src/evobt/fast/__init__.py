@@ -26,6 +26,10 @@ readable engine instead, with the same results.
 Episode ``k`` draws from the stream of ``(seed, k)`` as everywhere in evobt, so results do
 not depend on batching or order. The GIL is released while episodes run, so threads
 scoring separate batches use separate cores.
+
+The GP's inner loops (offspring, survivor tournament, cache requests) have compiled
+versions too, in :mod:`evobt.fast.variation`; :mod:`evobt.gp.compiled` says when they are
+used.
 """
 
 import contextlib
