@@ -15,7 +15,7 @@ pytest.importorskip("mujoco")
 from evobt.genome.forms import read_tree  # noqa: E402
 from evobt.rng import RandomStream  # noqa: E402
 from evobt.sims.mujoco import controllers  # noqa: E402
-from evobt.sims.mujoco.episode import mujoco_episode  # noqa: E402
+from evobt.sims.mujoco.episode import mujoco_episode, play_mujoco  # noqa: E402
 from evobt.sims.mujoco.robot import FINGER_OPEN_M, HEAD_DOWN_RAD, HEAD_UP_RAD, TUCKED  # noqa: E402
 from evobt.sims.mujoco.scene import CUBE_HALF_M, TABLE_TOP_M, pose_yaw  # noqa: E402
 from evobt.sims.mujoco.world import MujocoWorld  # noqa: E402
@@ -128,3 +128,14 @@ def test_three_cubes_end_side_by_side_on_the_goal() -> None:
     tree = f"f( task_done? s( localise f( have_block? s( {picks} ) ) up move_place down place ) )"
     outcome = mujoco_episode(read_tree(tree, VOCABULARY), 3, DETERMINISTIC, RandomStream.for_episode(0, 0))
     assert outcome.completed
+
+
+def test_a_table_counts_as_visited_only_after_the_pick_attempt() -> None:
+    """Scenario 2's search: were table 0 marked visited when the pick there starts, the tree
+    would abandon that pick half-way; the cube here is at pick table 1."""
+    visits = " ".join(f"f( table{k}_visited? s( up tuck move_pick{k} down pick ) )" for k in range(3))
+    text = f"f( task_done? s( localise f( have_block? s( {visits} ) ) up move_place down place ) )"
+    w, _ = play_mujoco(read_tree(text, VOCABULARY), [1], DETERMINISTIC, RandomStream.for_episode(0, 0))
+    assert w.task_done()
+    assert w.visited == [True, True, False]
+    assert w.failures == {"pick": 1}

@@ -127,12 +127,14 @@ def _head(w: MujocoWorld) -> float:
 
 
 def _pick(w: MujocoWorld) -> Controller:
+    """A pick attempt; afterwards, as in the state machine, the table the robot stands at is visited."""
+    result = yield from c.pick(w, w.faults.pick())
     x, y, _ = w.robot.pose()
     for index, pose in enumerate(layout.PICK_TABLES):
         px, py = layout.POSES[pose]
         if (px - x) ** 2 + (py - y) ** 2 < VISIT_RADIUS_M**2:
             w.visited[index] = True
-    return c.pick(w, w.faults.pick())
+    return result
 
 
 def _move(w: MujocoWorld, token: str) -> ControlledAction:
