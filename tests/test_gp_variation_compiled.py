@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from evobt.genome.tokens import Vocabulary
 from evobt.gp.cache import FitnessCache
 from evobt.gp.compiled import VARIATION_ENV
 from evobt.gp.config import PRESETS, LearnConfig, make_config
@@ -19,11 +20,17 @@ from evobt.gp.variation import PythonVariation, make_tournament, make_variation
 from evobt.learn import learn
 from evobt.rng import RandomStream
 from evobt.tasks.pickplace.pools import pool
+from evobt.tasks.registry import load_task
 
 compiled = pytest.importorskip("evobt.fast.variation", reason="the compiled variation is not built")
 CompiledVariation = compiled.CompiledVariation
 
-POOLS = {"scenario1": 1, "scenario1-high-noise": 1, "scenario3": 3, "scenario2": 2, "scenario1-safety": 1}
+POOLS = ("scenario1", "scenario1-high-noise", "scenario3", "scenario2", "scenario1-safety")
+VOCABULARIES: dict[str, Vocabulary] = {
+    **{name: pool(name).vocabulary for name in POOLS},
+    **{f"bricks-{name}": entry.vocabulary for name, entry in load_task("bricks").pools.items()},
+    "actions-only": Vocabulary((), ("left", "right", "wait")),
+}
 
 
 def grown_population(ops: Operators, size: int, steps: int) -> list[tuple[str, ...]]:
@@ -50,8 +57,7 @@ def scored_around(ops: Operators, population: list[tuple[str, ...]], rng: random
     return scored
 
 
-def both(config: LearnConfig, pool_name: str) -> tuple[PythonVariation, CompiledVariation]:
-    vocabulary = pool(pool_name).vocabulary
+def both(config: LearnConfig, vocabulary: Vocabulary) -> tuple[PythonVariation, CompiledVariation]:
     return (
         make_variation(config, vocabulary.conditions, vocabulary.actions, compiled=False),
         make_variation(config, vocabulary.conditions, vocabulary.actions, compiled=True),
@@ -79,11 +85,9 @@ def test_random_populations_give_identical_offspring_and_stream(chunk: int) -> N
     rng = random.Random(chunk)
     made = 0
     for case in range(300):
-        pool_name = rng.choice(list(POOLS))
+        name = rng.choice(list(VOCABULARIES))
         config = make_config(
             {
-                "scenario": POOLS[pool_name],
-                "pool": pool_name,
                 "population": rng.choice((4, 5, 7, 11, 30, 31)),
                 "preset": rng.choice(list(PRESETS)),
                 "crossover_rounds": rng.choice((1, 2, 3)),
@@ -91,12 +95,12 @@ def test_random_populations_give_identical_offspring_and_stream(chunk: int) -> N
                 "condition_probability": rng.choice((0.0, 0.3, 1.0)),
             }
         )
-        vocabulary = pool(pool_name).vocabulary
+        vocabulary = VOCABULARIES[name]
         ops = Operators(vocabulary.conditions, vocabulary.actions, RandomStream(chunk * 1000 + case))
         population = grown_population(ops, config.population, rng.choice((0, 3, 30, 150)))
         fitness = [float(rng.randint(-6, 0)) for _ in population]
         scored = scored_around(ops, population, rng) if rng.random() < 0.5 else None
-        python, fast = both(config, pool_name)
+        python, fast = both(config, vocabulary)
         crossover_children, mutation_children = assert_same(
             python, fast, population, fitness, rng.getrandbits(64), scored
         )
@@ -107,7 +111,7 @@ def test_random_populations_give_identical_offspring_and_stream(chunk: int) -> N
 def test_a_growing_cache_over_many_generations_is_refused_alike() -> None:
     """One scored mapping grows between calls, as a run's cache does."""
     config = make_config({"faults": "deterministic"})
-    python, fast = both(config, "scenario1")
+    python, fast = both(config, VOCABULARIES["scenario1"])
     vocabulary = pool("scenario1").vocabulary
     ops = Operators(vocabulary.conditions, vocabulary.actions, RandomStream(5))
     population = grown_population(ops, config.population, 10)
@@ -124,7 +128,7 @@ def test_a_growing_cache_over_many_generations_is_refused_alike() -> None:
 
 def test_a_cache_that_shrinks_or_changes_is_looked_up_again() -> None:
     config = make_config({"faults": "deterministic"})
-    python, fast = both(config, "scenario1")
+    python, fast = both(config, VOCABULARIES["scenario1"])
     vocabulary = pool("scenario1").vocabulary
     ops = Operators(vocabulary.conditions, vocabulary.actions, RandomStream(9))
     population = grown_population(ops, config.population, 8)
@@ -162,7 +166,7 @@ def outcome(variation: object, population: list[tuple[str, ...]], fitness: list[
 def test_populations_the_compiled_code_does_not_handle_go_to_the_python_definition(
     population: list[tuple[str, ...]],
 ) -> None:
-    python, fast = both(make_config({"population": 4}), "scenario1")
+    python, fast = both(make_config({"population": 4}), VOCABULARIES["scenario1"])
     fitness = [0.0, -1.0, -2.0, -3.0]
     assert outcome(fast, population, fitness) == outcome(python, population, fitness)
 
