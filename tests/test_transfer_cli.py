@@ -15,7 +15,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # before MuJoCo is first imported
 pytest.importorskip("mujoco")
 
 from evobt.cli import main  # noqa: E402
-from evobt.sims.mujoco.transfer import wilson  # noqa: E402
 
 FIG1 = "f( task_done? s( localise up f( have_block? s( tuck move_pick0 ) ) down pick move_place place ) )"
 NO_DOWN_BEFORE_PICK = FIG1.replace("down pick move_place place", "pick move_place down place")
@@ -48,12 +47,6 @@ def test_a_tree_without_down_before_pick_fails_in_mujoco(capsys: pytest.CaptureF
     assert report["mujoco"]["mean_time_s"] is None
     assert report["mujoco"]["failures"]["pick"] >= 1
     assert report["state_machine"]["success_rate"] == 0.0
-
-
-def test_wilson_interval() -> None:
-    lo, hi = wilson(19, 20)
-    assert lo == pytest.approx(0.7639, abs=1e-3) and hi == pytest.approx(0.9911, abs=1e-3)
-    assert wilson(0, 10)[0] == 0.0 and wilson(10, 10)[1] == 1.0
 
 
 def _gl_works() -> bool:

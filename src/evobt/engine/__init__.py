@@ -2,11 +2,13 @@
 
 from evobt.engine.build import build_tree
 from evobt.engine.episode import EpisodeLimits, run_episode
+from evobt.engine.leaves import Condition
 from evobt.engine.nodes import Behavior, ControlNode, Fallback, Leaf, Node, Sequence
 from evobt.engine.status import Status
 
 __all__ = [
     "Behavior",
+    "Condition",
     "ControlNode",
     "EpisodeLimits",
     "Fallback",

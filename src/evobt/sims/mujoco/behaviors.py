@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from evobt.engine.leaves import Condition
 from evobt.engine.nodes import Behavior
 from evobt.engine.status import Status
 from evobt.sims.mujoco import controllers as c
@@ -19,7 +20,14 @@ from evobt.sims.mujoco.robot import ALL_DOWN, ALL_UP, HEAD_DOWN_RAD, HEAD_UP_RAD
 from evobt.sims.mujoco.scene import pose_yaw
 from evobt.sims.mujoco.world import Controller, MujocoWorld
 from evobt.tasks.pickplace import world as layout
-from evobt.tasks.pickplace.behaviors import ARM_ACTIONS, MOVE_ACTIONS, VOCABULARY
+from evobt.tasks.pickplace.behaviors import (
+    ARM_ACTIONS,
+    FLAG_MANIPULATING,
+    FLAG_MOVING,
+    FLAG_NONE,
+    MOVE_ACTIONS,
+    VOCABULARY,
+)
 from evobt.tasks.pickplace.simulator import ARM_DOWN, ARM_STRETCHED, ARM_TUCKED, ARM_UP
 
 TICK_S = 1.0
@@ -31,20 +39,6 @@ ARM_POSES = {
     ARM_UP: ("all_up", ALL_UP),
     ARM_DOWN: ("all_down", ALL_DOWN),
 }
-FLAG_NONE, FLAG_MANIPULATING, FLAG_MOVING = 0, 1, 2
-
-
-class Condition:
-    __slots__ = ("check",)
-
-    def __init__(self, check: Callable[[], bool]) -> None:
-        self.check = check
-
-    def initialise(self) -> None:
-        pass
-
-    def update(self) -> Status:
-        return Status.SUCCESS if self.check() else Status.FAILURE
 
 
 class ControlledAction:

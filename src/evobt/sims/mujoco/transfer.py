@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -15,25 +14,11 @@ from evobt.evaluate import evaluate
 from evobt.genome.tokens import Tree
 from evobt.rng import RandomStream
 from evobt.sims.mujoco.episode import mujoco_episode
+from evobt.stats import wilson_interval
 from evobt.tasks.pickplace.behaviors import TwoTickAction, make_behavior
 from evobt.tasks.pickplace.episode import cube_layouts
 from evobt.tasks.pickplace.faults import FaultLevel, fault_level
 from evobt.tasks.pickplace.simulator import PickPlaceWorld
-
-Z95 = 1.959963984540054
-
-
-def wilson(successes: int, n: int) -> tuple[float, float]:
-    """The 95 % Wilson score interval of a success rate."""
-    if n == 0:
-        return (0.0, 1.0)
-    p = successes / n
-    denominator = 1 + Z95**2 / n
-    centre = (p + Z95**2 / (2 * n)) / denominator
-    half = Z95 * math.sqrt(p * (1 - p) / n + Z95**2 / (4 * n * n)) / denominator
-    low = 0.0 if successes == 0 else max(0.0, centre - half)
-    high = 1.0 if successes == n else min(1.0, centre + half)
-    return (low, high)
 
 
 @dataclass
@@ -48,7 +33,7 @@ class SideResult:
         n = len(self.completed)
         done = sum(self.completed)
         finished = [t for t, ok in zip(self.times, self.completed, strict=True) if ok]
-        lo, hi = wilson(done, n)
+        lo, hi = wilson_interval(done, n)
         return {
             "success_rate": done / n if n else 0.0,
             "ci95": [lo, hi],

@@ -18,24 +18,10 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from evobt.engine.leaves import Condition
 from evobt.engine.status import Status
 from evobt.genome.tokens import Vocabulary
 from evobt.tasks.bricks.world import BRICKS, GOAL, HELD, TOWER, BrickWorld
-
-
-class Condition:
-    """A yes/no question about the world; never RUNNING."""
-
-    __slots__ = ("question",)
-
-    def __init__(self, question: Callable[[], bool]) -> None:
-        self.question = question
-
-    def initialise(self) -> None:
-        pass
-
-    def update(self) -> Status:
-        return Status.SUCCESS if self.question() else Status.FAILURE
 
 
 class TwoTickAction:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from evobt.engine.leaves import Condition
 from evobt.engine.nodes import Behavior
 from evobt.engine.status import Status
 from evobt.genome.tokens import Vocabulary
@@ -28,21 +29,6 @@ from evobt.tasks.pickplace.simulator import (
 )
 
 FLAG_NONE, FLAG_MANIPULATING, FLAG_MOVING = 0, 1, 2
-
-
-class Condition:
-    """A leaf that answers a question about the world; never RUNNING."""
-
-    __slots__ = ("check",)
-
-    def __init__(self, check: Callable[[], bool]) -> None:
-        self.check = check
-
-    def initialise(self) -> None:
-        pass
-
-    def update(self) -> Status:
-        return Status.SUCCESS if self.check() else Status.FAILURE
 
 
 class TwoTickAction:
