@@ -131,7 +131,7 @@ typedef struct {
     uint8_t *codes;
     Py_ssize_t size;
     uint64_t hash;
-    PyObject *tuple; /* borrowed: the population's tuple, or a child's new tuple */
+    PyObject *tuple; /* a child's tuple (owned); NULL for population trees */
     int32_t *ends, *parents, *openers, *nodes; /* TreeInfo, computed on first use */
     Py_ssize_t n_nodes;
 } Genome;
@@ -743,7 +743,6 @@ static int encode_population(Call *c, PyObject *population) {
             return -1;
         }
         g->size = size;
-        g->tuple = tree;
         for (Py_ssize_t i = 0; i < size; i++) {
             PyObject *code = PyDict_GetItemWithError(v->codes, PyTuple_GET_ITEM(tree, i));
             if (!code) return PyErr_Occurred() ? -1 : 0;
