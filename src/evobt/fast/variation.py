@@ -4,6 +4,9 @@ Same population, fitness, random stream and ``scored`` mapping give the same cro
 and mutation children, in the same order, and leave the stream in the same state (the
 differential tests compare them). Trees are worked on as one byte per token of the
 pool, and only candidates that pass every other check are looked up in ``scored``.
+Genomes found there are remembered for as long as the same mapping is passed and has
+not shrunk, so between calls a ``scored`` mapping may gain genomes but not lose them (the
+fitness cache's counts only grow); pass a new mapping object otherwise.
 A population holding a tree that is not a well-formed tree of the pool's tokens (never
 the case in a run, whose trees all come from the operators) is handed to the Python
 definition. Importing this module raises :class:`ImportError` when the extension was not
