@@ -61,7 +61,7 @@ class Evolution:
         self.variation = make_variation(config, conditions, actions)
         self.tournament = make_tournament()
         self.reevaluates = config.reevaluates
-        self.refuses_scored = config.fresh_offspring and not self.reevaluates
+        self.refuses_scored = config.fresh_offspring
 
     def start(self, clock: Callable[[], float]) -> EvolutionState:
         """Generation 0: distinct random trees of the initial length, each scored once."""

@@ -4,9 +4,10 @@ Crossover parents and mutation parents are chosen by tournament; crossover pairs
 parents at random and swaps subtrees (``crossover_rounds`` times per parent set, two
 offspring per pair); every mutation parent gives ``mutation_offspring`` mutants. An
 offspring that copies an existing individual (a parent or an earlier offspring of the
-same generation) is refused, so a population never holds two copies of one genome. In
-runs without re-evaluation, with ``fresh_offspring``, every genome scored before is
-refused too: re-creating it would bring no information. Each refusal costs an attempt;
+same generation) is refused, so a population never holds two copies of one genome. With
+``fresh_offspring`` (the default) every genome scored before is refused too: the search
+spends its evaluations on genomes it has not seen (members of the population are still
+re-evaluated by the 1/n² rule). Each refusal costs an attempt;
 after :data:`MAX_ATTEMPTS` in a row the slot stays empty.
 
 :class:`PythonVariation` is the readable definition. The compiled variation
