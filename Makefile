@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test lint bench clean gl-deps
+.PHONY: install demo test lint bench clean gl-deps gl-check
 
 install: $(STAMP)
 
@@ -12,6 +12,7 @@ $(STAMP): pyproject.toml setup.py src/evobt/fast/_pickplace.c src/evobt/fast/_va
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[all]'
+	@$(MAKE) --no-print-directory gl-check
 	touch $(STAMP)
 
 # Learn a tree for the paper's baseline (scenario 1, stoch3); a second call reports the finished run.
@@ -32,6 +33,12 @@ bench: install
 clean:
 	rm -rf $(VENV) build src/*.egg-info
 
-# Headless OpenGL for `evobt transfer --render` (Debian/Ubuntu, as root): MuJoCo renders through EGL (Mesa).
+# Headless OpenGL for `evobt transfer --render`: MuJoCo renders through EGL (Mesa).
+# gl-check installs the libraries when they are missing and this is a Debian machine run as root.
+gl-check:
+	@if ldconfig -p | grep -q 'libEGL_mesa.so.0' && ldconfig -p | grep -q 'libgbm.so.1'; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then $(MAKE) --no-print-directory gl-deps; \
+	else echo "note: no EGL/Mesa libraries; 'make gl-deps' as root installs them for evobt transfer --render"; fi
+
 gl-deps:
 	apt-get update && apt-get install -y --no-install-recommends libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1
