@@ -23,6 +23,9 @@ from evobt.gp.config import LearnConfig
 from evobt.gp.variation import MAX_ATTEMPTS, PythonVariation
 from evobt.rng import RandomStream
 
+if not all(hasattr(_c, name) for name in ("Variation", "tournament", "request_all")):
+    raise ImportError("the compiled variation is older than its Python side; rebuild it with `make install`")
+
 tournament = _c.tournament
 """The knockout tournament of :func:`evobt.gp.selection.tournament`, compiled: same winners, same draws."""
 request_all = _c.request_all
