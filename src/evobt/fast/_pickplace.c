@@ -829,7 +829,7 @@ static PyObject *py_score_batch(PyObject *self, PyObject *args) {
     return result;
 }
 
-static int read_pairs(PyObject *seq, double *xs, double *ys, Py_ssize_t limit, const char *what, Py_ssize_t *count) {
+static int read_poses(PyObject *seq, double *xs, double *ys, Py_ssize_t limit, const char *what, Py_ssize_t *count) {
     PyObject *fast = PySequence_Fast(seq, what);
     if (!fast) return 0;
     Py_ssize_t n = PySequence_Fast_GET_SIZE(fast);
@@ -839,8 +839,7 @@ static int read_pairs(PyObject *seq, double *xs, double *ys, Py_ssize_t limit, c
         return 0;
     }
     for (Py_ssize_t i = 0; i < n; i++) {
-        double z;
-        if (!PyArg_ParseTuple(PySequence_Fast_GET_ITEM(fast, i), "dd|d", &xs[i], &ys[i], &z)) {
+        if (!PyArg_ParseTuple(PySequence_Fast_GET_ITEM(fast, i), "dd", &xs[i], &ys[i])) {
             Py_DECREF(fast);
             return 0;
         }
@@ -857,7 +856,7 @@ static PyObject *py_configure(PyObject *self, PyObject *args) {
                           &goal, &initial, &g.velocity, &g.safe_detour, &g.pick_reach, &g.held_offset, &weights))
         return NULL;
     Py_ssize_t npose, nspawn;
-    if (!read_pairs(poses, g.pose_x, g.pose_y, MAX_POSES, "poses", &npose)) return NULL;
+    if (!read_poses(poses, g.pose_x, g.pose_y, MAX_POSES, "poses", &npose)) return NULL;
     g.npose = (int)npose;
     PyObject *fast = PySequence_Fast(spawns, "cube spawns");
     if (!fast) return NULL;
