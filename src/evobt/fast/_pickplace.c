@@ -23,6 +23,10 @@
 #include <stdlib.h>
 #include <string.h>
 
+#ifndef SOURCE_SHA256
+#define SOURCE_SHA256 "" /* set by setup.py: the hash of this file when it was built */
+#endif
+
 /* ----- statuses (engine/status.py); an action's memory uses them too, 0 = none ----- */
 enum { INVALID = 0, RUNNING = 1, SUCCESS = 2, FAILURE = 3 };
 #define MEMORY_NONE 0
@@ -941,6 +945,10 @@ PyMODINIT_FUNC PyInit__pickplace(void) {
             Py_DECREF(m);
             return NULL;
         }
+    }
+    if (PyModule_AddStringConstant(m, "SOURCE_SHA256", SOURCE_SHA256) < 0) {
+        Py_DECREF(m);
+        return NULL;
     }
     TreeTooDeep = PyErr_NewException("evobt.fast._pickplace.TreeTooDeep", PyExc_ValueError, NULL);
     if (!TreeTooDeep || PyModule_AddObjectRef(m, "TreeTooDeep", TreeTooDeep) < 0) {

@@ -1,13 +1,16 @@
 """The thin Python side of the compiled evaluator: token table, world numbers, entry points.
 
-Importing this module raises :class:`ImportError` when the extension was not built (or
-does not know a token of the vocabulary); the evaluator registry then simply has no
-"fast" engine and "auto" uses "reference".
+Importing this module raises :class:`ImportError` when the extension was not built, was
+built from older source than the ``_pickplace.c`` beside it, or does not know a token of
+the vocabulary; the evaluator registry then simply has no "fast" engine and "auto" uses
+"reference".
 """
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Sequence
+from pathlib import Path
 
 from evobt.fast import _pickplace as _c
 from evobt.genome.tokens import FALLBACK, SEQUENCE, UP, Tree
@@ -84,6 +87,14 @@ def _kind(token: str) -> tuple[int, int]:
     raise ImportError(f"the compiled evaluator does not know the token {token!r}")
 
 
+def _check_build() -> None:
+    """An extension built from other source than the one beside it (a stale build) is not used."""
+    source = Path(__file__).with_name("_pickplace.c")
+    built_from = getattr(_c, "SOURCE_SHA256", None)
+    if built_from is None or (source.exists() and hashlib.sha256(source.read_bytes()).hexdigest() != built_from):
+        raise ImportError("the compiled evaluator was built from older source; rebuild it with `make install`")
+
+
 def _configure() -> None:
     for name, value in _SHARED_NUMBERS.items():
         if getattr(_c, name) != value:
@@ -106,6 +117,7 @@ def _configure() -> None:
     )
 
 
+_check_build()
 _configure()
 
 
