@@ -7,7 +7,9 @@ compiled variation (the GP's offspring-making) is optional in the same way: with
 the GP uses its Python definition, with the same results.
 """
 
+import hashlib
 import sys
+from pathlib import Path
 
 from setuptools import Extension, setup
 
@@ -16,11 +18,16 @@ if sys.platform == "win32":
 else:
     FLAGS = ["-O2", "-ffp-contract=off", "-fno-fast-math"]
 
+EVALUATOR_SOURCE = "src/evobt/fast/_pickplace.c"
+# The evaluator knows the hash of the source it was built from, so a stale build is noticed.
+EVALUATOR_HASH = hashlib.sha256((Path(__file__).parent / EVALUATOR_SOURCE).read_bytes()).hexdigest()
+
 setup(
     ext_modules=[
         Extension(
             "evobt.fast._pickplace",
-            sources=["src/evobt/fast/_pickplace.c"],
+            sources=[EVALUATOR_SOURCE],
+            define_macros=[("SOURCE_SHA256", f'"{EVALUATOR_HASH}"')],
             extra_compile_args=FLAGS,
             optional=True,
         ),
