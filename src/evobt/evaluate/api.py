@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import statistics
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
@@ -46,7 +45,10 @@ class Evaluation:
     @property
     def fitness_std(self) -> float:
         """Population standard deviation over the episodes."""
-        return statistics.pstdev(self.fitness) if len(self.fitness) > 1 else 0.0
+        if len(self.fitness) < 2:
+            return 0.0
+        mean = self.fitness_mean
+        return math.sqrt(math.fsum((value - mean) ** 2 for value in self.fitness) / len(self.fitness))
 
     @property
     def completed_fraction(self) -> float:
