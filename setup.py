@@ -19,21 +19,27 @@ else:
     FLAGS = ["-O2", "-ffp-contract=off", "-fno-fast-math"]
 
 EVALUATOR_SOURCE = "src/evobt/fast/_pickplace.c"
-# The evaluator knows the hash of the source it was built from, so a stale build is noticed.
-EVALUATOR_HASH = hashlib.sha256((Path(__file__).parent / EVALUATOR_SOURCE).read_bytes()).hexdigest()
+VARIATION_SOURCE = "src/evobt/fast/_variation.c"
+
+
+def source_hash(source: str) -> str:
+    """Each extension knows the hash of the source it was built from, so a stale build is noticed."""
+    return hashlib.sha256((Path(__file__).parent / source).read_bytes()).hexdigest()
+
 
 setup(
     ext_modules=[
         Extension(
             "evobt.fast._pickplace",
             sources=[EVALUATOR_SOURCE],
-            define_macros=[("SOURCE_SHA256", f'"{EVALUATOR_HASH}"')],
+            define_macros=[("SOURCE_SHA256", f'"{source_hash(EVALUATOR_SOURCE)}"')],
             extra_compile_args=FLAGS,
             optional=True,
         ),
         Extension(
             "evobt.fast._variation",
-            sources=["src/evobt/fast/_variation.c"],
+            sources=[VARIATION_SOURCE],
+            define_macros=[("SOURCE_SHA256", f'"{source_hash(VARIATION_SOURCE)}"')],
             extra_compile_args=FLAGS,
             optional=True,
         ),
