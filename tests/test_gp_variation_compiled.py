@@ -234,6 +234,13 @@ def test_without_the_extension_the_python_definition_is_used(monkeypatch: pytest
         make_variation(config, vocabulary.conditions, vocabulary.actions, compiled=True)
 
 
+def test_a_build_from_other_source_is_not_used(monkeypatch: pytest.MonkeyPatch) -> None:
+    compiled._check_build()
+    monkeypatch.setattr(compiled._c, "SOURCE_SHA256", "0" * 64)
+    with pytest.raises(ImportError, match="older source"):
+        compiled._check_build()
+
+
 def log_without_wall(folder: Path) -> list[list[str]]:
     with open(folder / "log.csv", newline="") as handle:
         return [row[:-1] for row in csv.reader(handle)]

@@ -16,6 +16,10 @@
 #include <stdlib.h>
 #include <string.h>
 
+#ifndef SOURCE_SHA256
+#define SOURCE_SHA256 "" /* set by setup.py: the hash of this file when it was built */
+#endif
+
 enum { SEQ = 0, FAL = 1, UPC = 2, FIRST_LEAF = 3 };
 enum { KIND_CONTROL, KIND_UP, KIND_CONDITION, KIND_ACTION };
 #define DUMMY (-1)
@@ -1012,6 +1016,10 @@ PyMODINIT_FUNC PyInit__variation(void) {
     Py_INCREF(&VariationType);
     if (PyModule_AddObject(m, "Variation", (PyObject *)&VariationType) < 0) {
         Py_DECREF(&VariationType);
+        Py_DECREF(m);
+        return NULL;
+    }
+    if (PyModule_AddStringConstant(m, "SOURCE_SHA256", SOURCE_SHA256) < 0) {
         Py_DECREF(m);
         return NULL;
     }

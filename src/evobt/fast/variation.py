@@ -10,12 +10,14 @@ fitness cache's counts only grow); pass a new mapping object otherwise.
 A population holding a tree that is not a well-formed tree of the pool's tokens (never
 the case in a run, whose trees all come from the operators) is handed to the Python
 definition. Importing this module raises :class:`ImportError` when the extension was not
-built.
+built, or was built from older source than the ``_variation.c`` beside it.
 """
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 
 from evobt.fast import _variation as _c
 from evobt.genome.tokens import FALLBACK, SEQUENCE, UP, Tree
@@ -23,8 +25,16 @@ from evobt.gp.config import LearnConfig
 from evobt.gp.variation import MAX_ATTEMPTS, PythonVariation
 from evobt.rng import RandomStream
 
-if not all(hasattr(_c, name) for name in ("Variation", "tournament", "request_all")):
-    raise ImportError("the compiled variation is older than its Python side; rebuild it with `make install`")
+
+def _check_build() -> None:
+    """An extension built from other source than the ``_variation.c`` beside it (a stale build) is not used."""
+    source = Path(__file__).with_name("_variation.c")
+    built_from = getattr(_c, "SOURCE_SHA256", None)
+    if built_from is None or (source.exists() and hashlib.sha256(source.read_bytes()).hexdigest() != built_from):
+        raise ImportError("the compiled variation was built from older source; rebuild it with `make install`")
+
+
+_check_build()
 
 tournament = _c.tournament
 """The knockout tournament of :func:`evobt.gp.selection.tournament`, compiled: same winners, same draws."""
