@@ -81,7 +81,8 @@ def write_curves_csv(path: Path, runs: list[RunData]) -> None:
 
 
 def write_figure(folder: Path, experiment: Experiment, by_condition: dict[str, list[RunData]]) -> None:
-    """Mean best fitness against episodes per condition, with a ±1 standard deviation band."""
+    """Mean best fitness against episodes per condition, with a ±1 standard deviation band
+    (kept within the best and worst run, since a run can not beat its own best)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -98,14 +99,15 @@ def write_figure(folder: Path, experiment: Experiment, by_condition: dict[str, l
         grid = [end * k / GRID_POINTS for k in range(GRID_POINTS + 1)]
         means, lows, highs = [], [], []
         for x in grid:
-            mean, std = _mean_std([run.best_at(x) for run in runs])
+            values = [run.best_at(x) for run in runs]
+            mean, std = _mean_std(values)
             means.append(mean)
-            lows.append(mean - std)
-            highs.append(mean + std)
+            lows.append(max(mean - std, min(values)))
+            highs.append(min(mean + std, max(values)))
         (line,) = axes.plot(grid, means, label=f"{condition.label} ({len(runs)} runs)")
         axes.fill_between(grid, lows, highs, color=line.get_color(), alpha=0.15, linewidth=0)
         lowest = min(lowest, min(means[len(means) // 20 :]))
-        highest = max(highest, max(highs) * 1.05)
+        highest = max(highest, max(highs) + abs(max(highs)) * 0.05)
     axes.set_xlabel("episodes")
     axes.set_ylabel("best fitness (mean of runs)")
     axes.set_title(experiment.title)
