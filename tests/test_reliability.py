@@ -150,3 +150,23 @@ def test_an_experiment_survives_a_worker_killed_mid_run(tmp_path: Path) -> None:
         assert twin.read_text() == final.read_text()
         assert twin.with_name("final.json").read_text() == final.with_name("final.json").read_text()
     assert (hurt / "curves.csv").read_text() == (clean / "curves.csv").read_text()
+
+
+def test_an_experiment_killed_three_times_then_run_again_matches(tmp_path: Path) -> None:
+    """SIGKILL to the whole experiment (its process group, workers included) at three
+    moments; running the same command again finishes with the results of a clean run."""
+    args = ["experiment", "safety", "--runs", "2", "--generations", "1500", "--final-episodes", "20", "--quiet",
+            "--jobs", "2"]
+    clean = tmp_path / "clean"
+    assert subprocess.run([sys.executable, "-m", "evobt", *args, "--out", str(clean)], check=False).returncode == 0
+    hurt = tmp_path / "hurt"
+    for delay in (1.5, 2.5, 3.5):
+        process = subprocess.Popen([sys.executable, "-m", "evobt", *args, "--out", str(hurt)], start_new_session=True)
+        time.sleep(delay)
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(process.pid, signal.SIGKILL)
+        process.wait()
+    assert subprocess.run([sys.executable, "-m", "evobt", *args, "--out", str(hurt)], check=False).returncode == 0
+    assert (hurt / "curves.csv").read_text() == (clean / "curves.csv").read_text()
+    for best in sorted(clean.glob("*/run-*/best.json")):
+        assert (hurt / best.relative_to(clean)).read_text() == best.read_text()
