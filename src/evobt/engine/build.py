@@ -7,7 +7,8 @@ from collections.abc import Callable, Sequence
 
 from evobt.engine.nodes import Behavior, Fallback, Leaf, Node
 from evobt.engine.nodes import Sequence as SequenceNode
-from evobt.genome.tokens import FALLBACK, SEQUENCE, UP
+from evobt.genome.spans import fold_tree
+from evobt.genome.tokens import SEQUENCE, UP, is_control
 
 LeafFactory = Callable[[str], Behavior]
 
@@ -21,26 +22,24 @@ def build_tree(tree: Sequence[str], make_behavior: LeafFactory) -> Node:
     Ticking and halting recurse once per nesting level, so the interpreter's recursion
     limit is raised (never lowered) to fit the tree: any well-formed tree can be run.
     """
-    stack: list[tuple[str, list[Node]]] = []
-    root: Node | None = None
-    depth = 0
-    for token in tree:
-        if token in (SEQUENCE, FALLBACK):
-            stack.append((token, []))
-            depth = max(depth, len(stack))
-            continue
-        if token == UP:
-            kind, children = stack.pop()
-            node: Node = SequenceNode(children) if kind == SEQUENCE else Fallback(children)
-        else:
-            node = Leaf(make_behavior(token))
-        if stack:
-            stack[-1][1].append(node)
-        else:
-            root = node
-    if root is None or stack:
-        raise ValueError("not a well-formed tree")
+    root = fold_tree(
+        tree,
+        lambda token: Leaf(make_behavior(token)),
+        lambda kind, children: SequenceNode(children) if kind == SEQUENCE else Fallback(children),
+    )
+    depth = _nesting_depth(tree)
     needed = 2 * depth + _RECURSION_HEADROOM
     if sys.getrecursionlimit() < needed:
         sys.setrecursionlimit(needed)
     return root
+
+
+def _nesting_depth(tree: Sequence[str]) -> int:
+    depth = deepest = 0
+    for token in tree:
+        if is_control(token):
+            depth += 1
+            deepest = max(deepest, depth)
+        elif token == UP:
+            depth -= 1
+    return deepest

@@ -11,33 +11,28 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from evobt.genome.tokens import FALLBACK, SEQUENCE, UP
+from evobt.genome.spans import fold_tree
+from evobt.genome.tokens import SEQUENCE
 
 
 def to_pytrees_source(tree: Sequence[str]) -> str:
     """Python source of a module whose ``create_root(leaf)`` builds the tree."""
     body: list[str] = []
-    # Each open control node: its kind and the variable names of its children so far.
-    stack: list[tuple[str, list[str]]] = []
-    root = ""
-    count = 0
-    for token in tree:
-        if token in (SEQUENCE, FALLBACK):
-            stack.append((token, []))
-            continue
-        name = f"n{count}"
-        count += 1
-        if token == UP:
-            kind, children = stack.pop()
-            composite = "Sequence" if kind == SEQUENCE else "Selector"
-            label = "Sequence" if kind == SEQUENCE else "Fallback"
-            body.append(f'    {name} = {composite}("{label}", memory=False, children=[{", ".join(children)}])')
-        else:
-            body.append(f"    {name} = leaf({token!r})")
-        if stack:
-            stack[-1][1].append(name)
-        else:
-            root = name
+    names = iter(f"n{count}" for count in range(len(tree)))
+
+    def leaf_line(token: str) -> str:
+        name = next(names)
+        body.append(f"    {name} = leaf({token!r})")
+        return name
+
+    def control_line(kind: str, children: list[str]) -> str:
+        name = next(names)
+        composite = "Sequence" if kind == SEQUENCE else "Selector"
+        label = "Sequence" if kind == SEQUENCE else "Fallback"
+        body.append(f'    {name} = {composite}("{label}", memory=False, children=[{", ".join(children)}])')
+        return name
+
+    root = fold_tree(tree, leaf_line, control_line)
     header = [
         '"""A py_trees 2.x tree exported by evobt; TOKENS is the same tree in evobt\'s token form."""',
         "",

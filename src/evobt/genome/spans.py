@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import TypeVar
 
 from evobt.genome.tokens import UP, is_control
+
+T = TypeVar("T")
 
 
 def subtree_end(tree: Sequence[str], start: int) -> int:
@@ -45,3 +48,28 @@ def parent_of(tree: Sequence[str], index: int) -> int | None:
                 return position
             depth -= 1
     return None
+
+
+def fold_tree(
+    tree: Sequence[str],
+    leaf: Callable[[str], T],
+    control: Callable[[str, list[T]], T],
+) -> T:
+    """Build anything tree-shaped from a well-formed token tuple, bottom up and in token
+    order: ``leaf(token)`` for each leaf, ``control(kind, children)`` when a control node
+    closes (``kind`` is ``s(`` or ``f(``). Engines, exporters and drawers share it."""
+    stack: list[tuple[str, list[T]]] = []
+    root: list[T] = []
+    for token in tree:
+        if is_control(token):
+            stack.append((token, []))
+            continue
+        if token == UP:
+            kind, children = stack.pop()
+            node = control(kind, children)
+        else:
+            node = leaf(token)
+        (stack[-1][1] if stack else root).append(node)
+    if len(root) != 1 or stack:
+        raise ValueError("not a well-formed tree")
+    return root[0]

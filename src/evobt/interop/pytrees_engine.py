@@ -24,7 +24,8 @@ from evobt.engine.nodes import Behavior
 from evobt.engine.status import Status
 from evobt.evaluate.evaluators import register_evaluator
 from evobt.genome.rules import check_well_formed
-from evobt.genome.tokens import FALLBACK, SEQUENCE, UP, Tree
+from evobt.genome.spans import fold_tree
+from evobt.genome.tokens import SEQUENCE, Tree
 from evobt.interop.scoring import score_episodes
 from evobt.tasks.pickplace.behaviors import VOCABULARY, make_behavior
 from evobt.tasks.pickplace.settings import PickPlaceSettings
@@ -132,24 +133,9 @@ def _exact_selector(children: list[Behaviour]) -> Behaviour:
 def build_pytrees(tree: Sequence[str], leaf: LeafMaker, exact: bool = False) -> Behaviour:
     """The py_trees root of a well-formed token tuple, leaves made by ``leaf(token)``."""
     make_sequence, make_selector = (_exact_sequence, _exact_selector) if exact else (_stock_sequence, _stock_selector)
-    stack: list[tuple[str, list[Behaviour]]] = []
-    root: Behaviour | None = None
-    for token in tree:
-        if token in (SEQUENCE, FALLBACK):
-            stack.append((token, []))
-            continue
-        if token == UP:
-            kind, children = stack.pop()
-            node = make_sequence(children) if kind == SEQUENCE else make_selector(children)
-        else:
-            node = leaf(token)
-        if stack:
-            stack[-1][1].append(node)
-        else:
-            root = node
-    if root is None or stack:
-        raise ValueError("not a well-formed tree")
-    return root
+    return fold_tree(
+        tree, leaf, lambda kind, children: make_sequence(children) if kind == SEQUENCE else make_selector(children)
+    )
 
 
 def to_pytrees(tree: Sequence[str], world: PickPlaceWorld, exact: bool = False) -> Behaviour:

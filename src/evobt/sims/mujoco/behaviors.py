@@ -27,6 +27,7 @@ from evobt.tasks.pickplace.behaviors import (
     FLAG_NONE,
     MOVE_ACTIONS,
     VOCABULARY,
+    set_action_flag,
 )
 from evobt.tasks.pickplace.simulator import ARM_DOWN, ARM_STRETCHED, ARM_TUCKED, ARM_UP
 
@@ -90,10 +91,7 @@ class ControlledAction:
         return self.memory
 
     def _set_flag(self, value: bool) -> None:
-        if self.flag == FLAG_MANIPULATING:
-            self.world.manipulating = value
-        elif self.flag == FLAG_MOVING:
-            self.world.moving = value
+        set_action_flag(self.world, self.flag, value)
 
 
 def _condition(token: str, w: MujocoWorld) -> Callable[[], bool]:

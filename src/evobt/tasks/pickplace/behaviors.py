@@ -63,10 +63,15 @@ class TwoTickAction:
         return self.memory
 
     def _set_flag(self, value: bool) -> None:
-        if self.flag == FLAG_MANIPULATING:
-            self.world.manipulating = value
-        elif self.flag == FLAG_MOVING:
-            self.world.moving = value
+        set_action_flag(self.world, self.flag, value)
+
+
+def set_action_flag(world: object, flag: int, value: bool) -> None:
+    """Raise or lower the world's ``manipulating`` or ``moving`` flag (any simulator with them)."""
+    if flag == FLAG_MANIPULATING:
+        world.manipulating = value  # type: ignore[attr-defined]
+    elif flag == FLAG_MOVING:
+        world.moving = value  # type: ignore[attr-defined]
 
 
 ARM_ACTIONS = {"tuck": ARM_TUCKED, "stretch": ARM_STRETCHED, "all_up": ARM_UP, "all_down": ARM_DOWN}
