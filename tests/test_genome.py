@@ -357,3 +357,24 @@ def test_random_text_never_raises_anything_but_tree_error(text: str) -> None:
 def test_random_json_values_never_raise_anything_but_tree_error(value: object) -> None:
     with contextlib.suppress(TreeError):
         read_tree(json.dumps([value]), VOCABULARY)
+
+
+def test_fold_tree_builds_bottom_up_in_token_order() -> None:
+    from evobt.genome.spans import fold_tree
+
+    calls: list[str] = []
+
+    def leaf(token: str) -> str:
+        calls.append(token)
+        return token
+
+    def control(kind: str, children: list[str]) -> str:
+        calls.append(kind)
+        return f"{kind}{' '.join(children)} )"
+
+    tree = ("f(", "task_done?", "s(", "localise", "pick", ")", "place", ")")
+    assert fold_tree(tree, leaf, control) == "f(task_done? s(localise pick ) place )"
+    assert calls == ["task_done?", "localise", "pick", "s(", "place", "f("]
+    assert fold_tree(("pick",), leaf, control) == "pick"
+    with pytest.raises(ValueError):
+        fold_tree(("pick", "place"), leaf, control)
