@@ -111,7 +111,7 @@ def write_figure(folder: Path, experiment: Experiment, by_condition: dict[str, l
     axes.set_xlabel("episodes")
     axes.set_ylabel("best fitness (mean of runs)")
     axes.set_title(experiment.title)
-    axes.set_ylim(bottom=max(lowest * 1.1, -1200.0), top=highest)
+    axes.set_ylim(bottom=max(lowest * 1.1, -4000.0), top=highest)
     axes.grid(alpha=0.3)
     axes.legend(loc="lower right")
     figure.tight_layout()
