@@ -94,3 +94,15 @@ def test_run_seeds_depend_on_condition_and_index_only() -> None:
 def test_the_noise_experiment_counts_its_extra_behaviors() -> None:
     labels = [condition.label for condition in experiment("noise").conditions]
     assert labels == ["necessary behaviors", "+7 non-essential behaviors", "+21 non-essential behaviors"]
+
+
+@pytest.mark.parametrize("address", ["127.0.0.1:1", "nonsense", "127.0.0.1:99999"])
+def test_an_unreachable_or_malformed_ray_address_is_one_line_exit_2(tmp_path: Path, address: str) -> None:
+    result = subprocess.run(
+        [sys.executable, "-m", "evobt", "experiment", "safety", "--runs", "1", "--generations", "2",
+         "--executor", "ray", "--ray-address", address, "--out", str(tmp_path / "exp")],
+        capture_output=True, text=True, check=False, timeout=60,
+    )
+    assert result.returncode == 2
+    assert result.stderr.startswith("error:") and len(result.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "exp").exists()

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import multiprocessing
+import socket
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures.process import BrokenProcessPool
 
@@ -50,6 +51,21 @@ def run_local(specs: Sequence[RunSpec], jobs: int, on_running: StartedHook | Non
                 pending.append(spec)
 
 
+def check_reachable(address: str) -> None:
+    """Refuse at once an address where nothing listens (Ray itself would retry for minutes)."""
+    if address == "auto":
+        return
+    target = address.removeprefix("ray://")
+    host, _, port_text = target.rpartition(":")
+    if not host or not port_text.isdigit() or not 0 < int(port_text) < 65536:
+        raise EvobtError(f"a Ray address is host:port, ray://host:port or auto, not {address!r}")
+    try:
+        with socket.create_connection((host, int(port_text)), timeout=5):
+            pass
+    except OSError as exc:
+        raise EvobtError(f"cannot reach the Ray cluster at {address}: {exc.strerror or exc}") from None
+
+
 def run_ray(
     specs: Sequence[RunSpec], jobs: int, address: str | None, on_running: StartedHook | None = None
 ) -> Iterator[RunOutcome]:
@@ -60,6 +76,8 @@ def run_ray(
         raise EvobtError("the ray executor needs Ray: pip install 'evobt[ray]'") from None
     started_here = not ray.is_initialized()
     if started_here:
+        if address:
+            check_reachable(address)
         try:
             if address:
                 ray.init(address=address, log_to_driver=False)

@@ -20,7 +20,7 @@ from typing import Any
 
 from evobt.errors import EvobtError
 from evobt.experiments.definitions import Experiment, run_seed
-from evobt.experiments.executors import run_local, run_ray
+from evobt.experiments.executors import check_reachable, run_local, run_ray
 from evobt.experiments.report import write_report
 from evobt.experiments.runs import RunOutcome, RunSpec
 from evobt.gp.config import make_config
@@ -126,15 +126,17 @@ def run_experiment(
         asked["task"] = experiment.task
     base = {"generations": generations, "final_episodes": final_episodes}
     specs = plan(experiment, runs, base, seed, folder)
+    if executor not in ("local", "ray"):
+        raise EvobtError(f"unknown executor {executor!r}; use local or ray")
+    if executor == "ray" and ray_address:
+        check_reachable(ray_address)
     _check_folder(folder, asked)
     progress = ExperimentProgress(experiment.name, len(specs), enabled=not quiet)
     progress.draw()
     if executor == "local":
         outcomes_iter = run_local(specs, jobs, progress.set_running)
-    elif executor == "ray":
-        outcomes_iter = run_ray(specs, jobs, ray_address, progress.set_running)
     else:
-        raise EvobtError(f"unknown executor {executor!r}; use local or ray")
+        outcomes_iter = run_ray(specs, jobs, ray_address, progress.set_running)
     result = ExperimentResult(folder)
     for outcome in outcomes_iter:
         result.outcomes.append(outcome)
