@@ -82,7 +82,13 @@ def run_ray(
             if address:
                 ray.init(address=address, log_to_driver=False)
             else:
-                ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False, configure_logging=False)
+                ray.init(
+                    num_cpus=jobs,
+                    include_dashboard=False,
+                    log_to_driver=False,
+                    configure_logging=False,
+                    _node_ip_address="127.0.0.1",  # a local instance stays on the loopback interface
+                )
         except ConnectionError as exc:
             raise EvobtError(f"cannot reach the Ray cluster at {address}: {exc}") from None
     try:
