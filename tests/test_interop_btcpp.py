@@ -16,10 +16,10 @@ from evobt.evaluate.evaluators import available_engines, get_evaluator
 from evobt.export.btcpp import to_btcpp_xml
 from evobt.interop.agreement import REFERENCE_SOLUTIONS, measure, mutated_trees, random_trees
 from evobt.interop.btcpp_engine import BtcppRunner
-from evobt.interop.scoring import score_episodes
 from evobt.rng import RandomStream
 from evobt.tasks.pickplace.behaviors import make_behavior
 from evobt.tasks.pickplace.pools import pool
+from evobt.tasks.pickplace.scoring import score_episodes
 from evobt.tasks.pickplace.settings import PickPlaceSettings
 from evobt.tasks.pickplace.simulator import PickPlaceWorld
 

@@ -14,8 +14,7 @@ from typing import Protocol
 
 from evobt.errors import EvobtError
 from evobt.genome.tokens import Tree
-from evobt.rng import RandomStream
-from evobt.tasks.pickplace.episode import score_episode
+from evobt.tasks.pickplace.scoring import score_episodes
 from evobt.tasks.pickplace.settings import PickPlaceSettings
 
 
@@ -37,15 +36,7 @@ class ReferenceEvaluator:
     def score(
         self, tree: Tree, settings: PickPlaceSettings, seed: int, episodes: Sequence[int]
     ) -> tuple[list[float], list[bool]]:
-        fitness: list[float] = []
-        completed: list[bool] = []
-        for episode in episodes:
-            outcome = score_episode(
-                tree, settings.scenario, settings.faults, settings.delta, RandomStream.for_episode(seed, episode)
-            )
-            fitness.append(outcome.fitness)
-            completed.append(outcome.completed)
-        return fitness, completed
+        return score_episodes(tree, settings, seed, episodes)
 
 
 _FACTORIES: dict[str, Callable[[], Evaluator]] = {"reference": ReferenceEvaluator}

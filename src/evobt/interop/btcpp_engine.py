@@ -26,8 +26,8 @@ from evobt.engine.status import Status
 from evobt.evaluate.evaluators import register_evaluator
 from evobt.export.btcpp import NodeIds, to_btcpp_xml
 from evobt.genome.tokens import Tree, Vocabulary
-from evobt.interop.scoring import score_episodes
 from evobt.tasks.pickplace.behaviors import VOCABULARY, make_behavior
+from evobt.tasks.pickplace.scoring import score_episodes
 from evobt.tasks.pickplace.settings import PickPlaceSettings
 from evobt.tasks.pickplace.simulator import PickPlaceWorld
 

@@ -26,8 +26,8 @@ from evobt.evaluate.evaluators import register_evaluator
 from evobt.genome.rules import check_well_formed
 from evobt.genome.spans import fold_tree
 from evobt.genome.tokens import SEQUENCE, Tree
-from evobt.interop.scoring import score_episodes
 from evobt.tasks.pickplace.behaviors import VOCABULARY, make_behavior
+from evobt.tasks.pickplace.scoring import score_episodes
 from evobt.tasks.pickplace.settings import PickPlaceSettings
 from evobt.tasks.pickplace.simulator import PickPlaceWorld
 
