@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -86,17 +87,18 @@ class Snapshot:
         )
 
 
-class Journal:
-    """The append-only record of evaluations: ``episode<TAB>fitness<TAB>tree``."""
+class AppendOnlyFile:
+    """A file that only grows: lines are buffered, appended on :meth:`flush`, and counted
+    (bytes and a running SHA-256) so a snapshot can say how much of it belongs to it."""
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, size: int = 0) -> None:
         self.path = path
         self.digest = hashlib.sha256()
-        self.size = 0
+        self.size = size
         self._buffer: list[str] = []
 
-    def add(self, entries: list[tuple[Tree, int, float]]) -> None:
-        self._buffer.extend(f"{episode}\t{value!r}\t{tree_to_text(tree)}\n" for tree, episode, value in entries)
+    def add_lines(self, lines: Iterable[str]) -> None:
+        self._buffer.extend(lines)
 
     def flush(self) -> None:
         if not self._buffer:
@@ -111,16 +113,27 @@ class Journal:
         self.size += len(data)
         self._buffer.clear()
 
+    def cut_to(self, size: int) -> None:
+        """Drop whatever was written after the first ``size`` bytes."""
+        with open(self.path, "r+b") as handle:
+            handle.truncate(size)
+        self.size = size
+
+
+class Journal(AppendOnlyFile):
+    """The append-only record of evaluations: ``episode<TAB>fitness<TAB>tree``."""
+
+    def add(self, entries: list[tuple[Tree, int, float]]) -> None:
+        self.add_lines(f"{episode}\t{value!r}\t{tree_to_text(tree)}\n" for tree, episode, value in entries)
+
     def load(self, size: int, sha256: str) -> list[tuple[Tree, int, float]]:
         """Entries of the first ``size`` bytes, checked against ``sha256``; the rest is cut off."""
         with open(self.path, "rb") as handle:
             data = handle.read(size)
         if len(data) != size or hashlib.sha256(data).hexdigest() != sha256:
             raise ValueError("the fitness journal does not match the checkpoint")
-        with open(self.path, "r+b") as handle:
-            handle.truncate(size)
+        self.cut_to(size)
         self.digest = hashlib.sha256(data)
-        self.size = size
         entries = []
         for line in data.decode().splitlines():
             episode, value, text = line.split("\t")

@@ -123,8 +123,7 @@ class LearningSession:
         self.points: list[CurvePoint] = []
         self._wall_before = 0.0
         self._started = time.monotonic()
-        self._log_buffer: list[str] = []
-        self._log_bytes = 0
+        self.log = checkpoint.AppendOnlyFile(folder.log)
 
     # ----- starting -----
 
@@ -138,7 +137,7 @@ class LearningSession:
         for stale in (checkpoint.JOURNAL, checkpoint.CURRENT, checkpoint.PREVIOUS):
             (self.folder.checkpoints / stale).unlink(missing_ok=True)
         atomic_write_text(self.folder.log, LOG_HEADER)
-        self._log_bytes = len(LOG_HEADER)
+        self.log.size = len(LOG_HEADER)
         state = self.evolution.start(self._clock)
         self._after_generation(state)
         self._checkpoint(state)
@@ -155,9 +154,7 @@ class LearningSession:
         if len(log_data) != snapshot.log_bytes:
             raise EvobtError(f"{self.folder.log} is shorter than the checkpoint says")
         entries = self.journal.load(snapshot.journal_bytes, snapshot.journal_sha256)
-        with open(self.folder.log, "r+b") as handle:
-            handle.truncate(snapshot.log_bytes)
-        self._log_bytes = snapshot.log_bytes
+        self.log.cut_to(snapshot.log_bytes)
         self.points = _points_from_log(log_data.decode())
         cache = FitnessCache(self.evolution.scorer, self.config.reevaluates)
         cache.restore(entries)
@@ -180,8 +177,7 @@ class LearningSession:
     def _after_generation(self, state: EvolutionState) -> None:
         record = state.records[-1]
         state.records.clear()
-        line = _log_line(record)
-        self._log_buffer.append(line)
+        self.log.add_lines([_log_line(record)])
         self.points.append(CurvePoint(record.episodes, record.best_fitness))
         self.journal.add(state.cache.journal)
         state.cache.journal.clear()
@@ -190,15 +186,7 @@ class LearningSession:
 
     def _flush_logs(self) -> None:
         self.journal.flush()
-        if self._log_buffer:
-            data = "".join(self._log_buffer).encode()
-            try:
-                with open(self.folder.log, "ab") as handle:
-                    handle.write(data)
-            except OSError as exc:
-                raise EvobtError(f"cannot write {self.folder.log}: {exc.strerror or exc}") from None
-            self._log_bytes += len(data)
-            self._log_buffer.clear()
+        self.log.flush()
 
     def _checkpoint(self, state: EvolutionState) -> None:
         self._flush_logs()
@@ -210,7 +198,7 @@ class LearningSession:
             episodes=state.cache.episodes,
             journal_bytes=self.journal.size,
             journal_sha256=self.journal.digest.hexdigest(),
-            log_bytes=self._log_bytes,
+            log_bytes=self.log.size,
             wall_s=self._clock(),
             config=self.config.to_dict(),
         )
