@@ -149,7 +149,7 @@ def learning_timing(faults: str, generations: int, engine: str) -> LearningTimin
         from evobt.gp.variation import PythonVariation
         from evobt.tasks.pickplace.pools import pool
 
-        config = LearnConfig(scenario=1, faults=faults, generations=generations, seed=SEED)
+        config = LearnConfig(scenario=1, faults=faults, generations=generations, seed=SEED, preset="paper")
         settings = PickPlaceSettings.of(config.scenario, config.faults, config.delta)
         vocabulary = pool(config.pool).vocabulary
         scorer = make_scorer(settings, config.seed, engine)
@@ -183,6 +183,8 @@ def learn_process_seconds(faults: str, generations: int, engine: str) -> float |
         command = [
             *evobt_command(),
             "learn",
+            "--preset",
+            "paper",
             "--faults",
             faults,
             "--generations",

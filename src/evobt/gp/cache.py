@@ -12,11 +12,13 @@ scoring them one by one.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable, Sequence
 
 from evobt.genome.tokens import Tree
 from evobt.gp.compiled import compiled_module
 from evobt.rng import RandomStream
+from evobt.stats import Z95
 
 BatchScorer = Callable[[Sequence[Tree], Sequence[int]], tuple[Sequence[float], Sequence[bool]]]
 
@@ -28,6 +30,7 @@ class FitnessCache:
         self.scorer = scorer
         self.reevaluate = reevaluate
         self.sums: dict[Tree, float] = {}
+        self.squares: dict[Tree, float] = {}
         self.counts: dict[Tree, int] = {}
         self.episodes = 0
         self.journal: list[tuple[Tree, int, float]] = []
@@ -60,6 +63,24 @@ class FitnessCache:
                 sums.setdefault(genome, 0.0)
             pending.append((genome, count))
 
+    def request_up_to(self, genomes: Iterable[Tree], evaluations: int) -> None:
+        """Schedule what each genome lacks of ``evaluations`` in all (no random draw).
+
+        Its missing evaluations are episodes ``count .. evaluations - 1``, so two genomes
+        brought to the same count have met the same episodes (common random numbers).
+        """
+        counts = self.counts
+        sums = self.sums
+        pending = self._pending
+        for genome in genomes:
+            count = counts.get(genome, 0)
+            if count >= evaluations:
+                continue
+            counts[genome] = evaluations
+            if not count:
+                sums.setdefault(genome, 0.0)
+            pending.extend((genome, episode) for episode in range(count, evaluations))
+
     def resolve(self) -> None:
         """Score every pending evaluation in one batch."""
         if not self._pending:
@@ -68,8 +89,10 @@ class FitnessCache:
         indices = [episode for _, episode in self._pending]
         fitness, _completed = self.scorer(genomes, indices)
         sums = self.sums
+        squares = self.squares
         for genome, value in zip(genomes, fitness, strict=True):
             sums[genome] += value
+            squares[genome] = squares.get(genome, 0.0) + value * value
         self.journal.extend(zip(genomes, indices, fitness, strict=True))
         self.episodes += len(genomes)
         self._pending.clear()
@@ -86,10 +109,21 @@ class FitnessCache:
     def evaluations(self, genome: Tree) -> int:
         return self.counts.get(genome, 0)
 
+    def interval(self, genome: Tree) -> tuple[float, float]:
+        """A 95 % normal interval of the genome's mean fitness (zero width after one evaluation)."""
+        count = self.counts[genome]
+        mean = self.sums[genome] / count
+        if count < 2:
+            return (mean, mean)
+        variance = max(0.0, (self.squares[genome] - count * mean * mean) / (count - 1))
+        half = Z95 * math.sqrt(variance / count)
+        return (mean - half, mean + half)
+
     def restore(self, entries: Sequence[tuple[Tree, int, float]]) -> None:
         """Rebuild from a journal of (genome, episode, fitness), in order."""
         for genome, episode, value in entries:
             self.counts[genome] = max(self.counts.get(genome, 0), episode + 1)
             self.sums[genome] = self.sums.get(genome, 0.0) + value
+            self.squares[genome] = self.squares.get(genome, 0.0) + value * value
             self.journal.append((genome, episode, value))
         self.episodes += len(entries)

@@ -24,9 +24,14 @@ from evobt.tasks.pickplace.task import PickPlaceTask
 from evobt.tasks.registry import load_task
 
 PRESETS: dict[str, dict[str, Any]] = {
-    "paper": {},
-    "authors-code": {"mutation_offspring": 4, "p_add": 0.5, "p_delete": 0.2, "p_change": 0.3},
+    "racing": {
+        "search": "racing", "generations": 3000, "migrate_every": 0, "race_start": 5, "race_step": 5, "race_max": 200,
+    },
+    "paper": {"search": "paper-gp"},
+    "authors-code": {"search": "paper-gp", "mutation_offspring": 4, "p_add": 0.5, "p_delete": 0.2, "p_change": 0.3},
 }
+DEFAULT_PRESET = "racing"
+SEARCH_NAMES = ("racing", "paper-gp")
 
 
 @dataclass(frozen=True)
@@ -56,7 +61,21 @@ class LearnConfig:
     reevaluate: bool = True
     fresh_offspring: bool = True
     final_episodes: int = 1000
+    target_fitness: float = math.inf
     preset: str = "paper"
+    search: str = "paper-gp"
+    # the racing search (evobt.gp.racing); the paper's GP ignores these
+    islands: int = 4
+    grafts: int = 6
+    race_start: int = 10
+    race_step: int = 10
+    race_max: int = 400
+    restart_after: int = 400
+    migrate_every: int = 50
+    select_candidates: int = 16
+    select_episodes: int = 2000
+    confirm_episodes: int = 2000
+    simplify: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.task, str) or not self.task:
@@ -144,13 +163,19 @@ def _check(config: LearnConfig, task: Task) -> None:
             raise EvobtError(f"{name} must be a whole number, not {value!r}")
     for name in _FLOAT_FIELDS:
         value = getattr(config, name)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        finite_only = name != "target_fitness"
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or math.isnan(value)
+            or (finite_only and not math.isfinite(value))
+        ):
             raise EvobtError(f"{name} must be a finite number, not {value!r}")
         object.__setattr__(config, name, float(value))
-    for name in ("reevaluate", "fresh_offspring"):
+    for name in ("reevaluate", "fresh_offspring", "simplify"):
         if not isinstance(getattr(config, name), bool):
             raise EvobtError(f"{name} must be true or false")
-    for name in ("faults", "pool", "preset"):
+    for name in ("faults", "pool", "preset", "search"):
         if not isinstance(getattr(config, name), str):
             raise EvobtError(f"{name} must be a string")
     if config.faults not in task.fault_levels:
@@ -160,6 +185,9 @@ def _check(config: LearnConfig, task: Task) -> None:
         raise EvobtError(f"unknown pool {config.pool!r} of task {task.name}; known pools: {', '.join(task.pools)}")
     if config.preset not in PRESETS:
         raise EvobtError(f"unknown preset {config.preset!r}; known presets: {', '.join(PRESETS)}")
+    if config.search not in SEARCH_NAMES:
+        raise EvobtError(f"unknown search {config.search!r}; known searches: {', '.join(SEARCH_NAMES)}")
+    _check_racing(config)
     if config.delta < 0:
         raise EvobtError(f"delta must not be negative, not {config.delta}")
     if not 0 <= config.seed <= MAX_SEED:
@@ -192,6 +220,23 @@ def _check(config: LearnConfig, task: Task) -> None:
         raise EvobtError("the population is too small for any crossover or mutation parent")
 
 
+def _check_racing(config: LearnConfig) -> None:
+    if not 1 <= config.islands <= 1000:
+        raise EvobtError(f"islands must be from 1 to 1000, not {config.islands}")
+    if not 1 <= config.race_start <= config.race_max <= 1_000_000:
+        raise EvobtError("race_start and race_max must satisfy 1 <= race_start <= race_max <= 1000000")
+    if not 0 <= config.race_step <= config.race_max:
+        raise EvobtError(f"race_step must be from 0 to race_max, not {config.race_step}")
+    for name in ("restart_after", "migrate_every", "grafts"):
+        if getattr(config, name) < 0:
+            raise EvobtError(f"{name} must be 0 (never) or positive, not {getattr(config, name)}")
+    if not 1 <= config.select_candidates <= 10_000:
+        raise EvobtError(f"select_candidates must be from 1 to 10000, not {config.select_candidates}")
+    for name in ("select_episodes", "confirm_episodes"):
+        if not 1 <= getattr(config, name) <= 10_000_000:
+            raise EvobtError(f"{name} must be from 1 to 10000000, not {getattr(config, name)}")
+
+
 def _suggest(key: str) -> str:
     near = difflib.get_close_matches(key, [f.name for f in fields(LearnConfig)], n=1)
     return f"; did you mean {near[0]!r}?" if near else ""
@@ -203,10 +248,10 @@ def make_config(values: dict[str, Any]) -> LearnConfig:
     for key in values:
         if key not in known:
             raise EvobtError(f"unknown configuration key {key!r}{_suggest(key)}")
-    preset = values.get("preset", "paper")
+    preset = values.get("preset", DEFAULT_PRESET)
     if not isinstance(preset, str) or preset not in PRESETS:
         raise EvobtError(f"unknown preset {preset!r}; known presets: {', '.join(PRESETS)}")
-    merged = {**PRESETS[preset], **values}
+    merged = {**PRESETS[preset], **values, "preset": preset}
     return LearnConfig(**merged)
 
 

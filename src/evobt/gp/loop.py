@@ -9,12 +9,13 @@ population. The loop knows trees and numbers only, never what a robot is.
 from __future__ import annotations
 
 import statistics
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import Any
 
 from evobt.genome.tokens import Tree, tree_length
 from evobt.gp.cache import BatchScorer, FitnessCache
 from evobt.gp.config import LearnConfig
+from evobt.gp.search import Clock, Conclusion, GenerationRecord, SearchState, reached_end
 from evobt.gp.selection import elites
 from evobt.gp.variation import MAX_ATTEMPTS, make_operators, make_tournament, make_variation
 from evobt.rng import RandomStream, mix64
@@ -22,36 +23,18 @@ from evobt.rng import RandomStream, mix64
 GP_STREAM_SALT = 0x6E0_6E0
 
 
-@dataclass(frozen=True)
-class GenerationRecord:
-    """One row of ``log.csv``."""
-
-    generation: int
-    episodes: int
-    best_fitness: float
-    mean_fitness: float
-    best_length: int
-    wall_s: float = field(compare=False)
-
-
 @dataclass
-class EvolutionState:
-    """Everything needed to continue a run exactly where it stopped."""
+class Population:
+    """The paper GP's own state: one population and the fitness of each member."""
 
-    generation: int
-    population: list[Tree]
+    trees: list[Tree]
     fitness: list[float]
-    rng: RandomStream
-    cache: FitnessCache
-    records: list[GenerationRecord]
-
-    def best(self) -> tuple[Tree, float]:
-        (index,) = elites(self.fitness, 1)
-        return self.population[index], self.fitness[index]
 
 
 class Evolution:
-    """Runs the GP of one configuration with one batch scorer."""
+    """Runs the paper's GP of one configuration with one batch scorer."""
+
+    name = "paper-gp"
 
     def __init__(self, config: LearnConfig, conditions: tuple[str, ...], actions: tuple[str, ...], scorer: BatchScorer):
         self.config = config
@@ -63,7 +46,7 @@ class Evolution:
         self.reevaluates = config.reevaluates
         self.refuses_scored = config.fresh_offspring
 
-    def start(self, clock: Callable[[], float]) -> EvolutionState:
+    def start(self, clock: Clock) -> SearchState:
         """Generation 0: distinct random trees of the initial length, each scored once."""
         rng = RandomStream(mix64(self.config.seed ^ GP_STREAM_SALT))
         ops = make_operators(self.config, self.conditions, self.actions, rng)
@@ -80,25 +63,25 @@ class Evolution:
         cache.request_all(population, rng)
         cache.resolve()
         fitness = cache.fitness_of(population)
-        state = EvolutionState(0, population, fitness, rng, cache, [])
-        state.records.append(self._record(state, clock()))
+        state = SearchState(0, rng, cache, [], population[0], fitness[0], Population(population, fitness))
+        self._record(state, clock())
         return state
 
-    def finished(self, state: EvolutionState) -> bool:
-        budget = self.config.episode_budget
-        return state.generation >= self.config.generations - 1 or (budget > 0 and state.cache.episodes >= budget)
+    def finished(self, state: SearchState) -> bool:
+        return reached_end(self.config, state)
 
-    def step(self, state: EvolutionState, clock: Callable[[], float]) -> None:
+    def step(self, state: SearchState, clock: Clock) -> None:
         """Advance ``state`` by one generation."""
         config = self.config
         rng = state.rng
         cache = state.cache
-        population = state.population
+        members: Population = state.extra
+        population = members.trees
         if state.generation >= 1 and self.reevaluates:
             cache.request_all(population, rng)
             cache.resolve()
-            state.fitness = cache.fitness_of(population)
-        fitness = state.fitness
+            members.fitness = cache.fitness_of(population)
+        fitness = members.fitness
         scored = cache.counts if self.refuses_scored else None
         crossover_children, mutation_children = self.variation.offspring(population, fitness, rng, scored)
         offspring = crossover_children + mutation_children
@@ -112,18 +95,41 @@ class Evolution:
         rest = [index for index in range(len(selectable)) if index not in elite]
         winners = self.tournament([selectable_fitness[index] for index in rest], config.population - len(chosen), rng)
         chosen += [rest[index] for index in winners]
-        state.population = [selectable[index] for index in chosen]
-        state.fitness = [selectable_fitness[index] for index in chosen]
-        state.generation += 1
-        state.records.append(self._record(state, clock()))
-
-    def _record(self, state: EvolutionState, wall_s: float) -> GenerationRecord:
-        best_tree, best_fitness = state.best()
-        return GenerationRecord(
-            state.generation,
-            state.cache.episodes,
-            best_fitness,
-            statistics.fmean(state.fitness),
-            tree_length(best_tree),
-            wall_s,
+        state.extra = Population(
+            [selectable[index] for index in chosen], [selectable_fitness[index] for index in chosen]
         )
+        state.generation += 1
+        self._record(state, clock())
+
+    def _record(self, state: SearchState, wall_s: float) -> None:
+        members: Population = state.extra
+        (index,) = elites(members.fitness, 1)
+        state.best_tree, state.best_fitness = members.trees[index], members.fitness[index]
+        state.records.append(
+            GenerationRecord(
+                state.generation,
+                state.cache.episodes,
+                state.best_fitness,
+                statistics.fmean(members.fitness),
+                tree_length(state.best_tree),
+                wall_s,
+            )
+        )
+
+    def conclude(self, state: SearchState) -> Conclusion:
+        """The best of the last population, with its running mean (the paper's report)."""
+        return Conclusion(state.best_tree, state.best_fitness, state.cache.evaluations(state.best_tree))
+
+    def describe(self, state: SearchState) -> str:
+        return f"best {state.best_fitness:.2f}"
+
+    def save(self, state: SearchState) -> dict[str, Any]:
+        members: Population = state.extra
+        return {"population": [list(tree) for tree in members.trees], "fitness": members.fitness}
+
+    def load(self, data: dict[str, Any], generation: int, rng: RandomStream, cache: FitnessCache) -> SearchState:
+        members = Population([tuple(tree) for tree in data["population"]], [float(v) for v in data["fitness"]])
+        state = SearchState(generation, rng, cache, [], members.trees[0], members.fitness[0], members)
+        (index,) = elites(members.fitness, 1)
+        state.best_tree, state.best_fitness = members.trees[index], members.fitness[index]
+        return state

@@ -1,6 +1,6 @@
 """Checkpoints of a learning run: a small checksummed snapshot plus two append-only logs.
 
-The snapshot (generation, population, fitness, random state, counters) is rewritten
+The snapshot (generation, the search's own state, random state, counters) is rewritten
 atomically; the fitness journal (every evaluation ever made) and ``log.csv`` only grow,
 and the snapshot records how many bytes of each belong to it, with a SHA-256 of the
 journal prefix. Resuming truncates both logs to those lengths, so whatever was written
@@ -23,7 +23,7 @@ from evobt.genome.forms import tree_to_text
 from evobt.genome.tokens import Tree
 from evobt.learn.files import atomic_write_bytes
 
-FORMAT = "evobt-checkpoint-1"
+FORMAT = "evobt-checkpoint-2"
 CURRENT = "checkpoint.json"
 PREVIOUS = "checkpoint.prev.json"
 JOURNAL = "journal.tsv"
@@ -32,8 +32,7 @@ JOURNAL = "journal.tsv"
 @dataclass
 class Snapshot:
     generation: int
-    population: list[Tree]
-    fitness: list[float]
+    search: dict[str, Any]
     rng_state: int
     episodes: int
     journal_bytes: int
@@ -46,8 +45,7 @@ class Snapshot:
         body = {
             "format": FORMAT,
             "generation": self.generation,
-            "population": [list(tree) for tree in self.population],
-            "fitness": self.fitness,
+            "search": self.search,
             "rng_state": self.rng_state,
             "episodes": self.episodes,
             "journal_bytes": self.journal_bytes,
@@ -69,14 +67,13 @@ class Snapshot:
         if hashlib.sha256(text.encode()).hexdigest() != outer["sha256"]:
             raise ValueError("checksum mismatch")
         if body["format"] != FORMAT:
-            raise ValueError(f"unknown format {body['format']!r}")
+            raise ValueError(f"format {body['format']!r}, not {FORMAT!r} (written by another evobt version)")
         state = body["rng_state"]
         if isinstance(state, bool) or not isinstance(state, int) or not 0 <= state < 2**64:
             raise ValueError("bad random state")
         return cls(
             generation=int(body["generation"]),
-            population=[tuple(tree) for tree in body["population"]],
-            fitness=[float(value) for value in body["fitness"]],
+            search=dict(body["search"]),
             rng_state=state,
             episodes=int(body["episodes"]),
             journal_bytes=int(body["journal_bytes"]),

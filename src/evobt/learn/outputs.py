@@ -9,6 +9,7 @@ from pathlib import Path
 
 from evobt.genome.forms import tree_to_text
 from evobt.genome.tokens import Tree
+from evobt.gp.search import Conclusion
 from evobt.learn.files import atomic_write_text
 from evobt.stats import wilson_interval
 
@@ -19,14 +20,24 @@ class CurvePoint:
     best_fitness: float
 
 
-def write_best(path: Path, tree: Tree, fitness: float, generation: int, evaluations: int) -> None:
-    body = {
+def write_best(path: Path, conclusion: Conclusion, generation: int) -> None:
+    """The reported tree; where the search confirmed it on unseen episodes, the interval
+    of its fitness, its success rate and the stages of the final choice too."""
+    tree = conclusion.tree
+    body: dict[str, object] = {
         "tokens": list(tree),
         "text": tree_to_text(tree),
-        "fitness": fitness,
+        "fitness": conclusion.fitness,
         "generation": generation,
-        "evaluations": evaluations,
+        "evaluations": conclusion.episodes,
     }
+    if conclusion.interval is not None:
+        body["fitness_ci95"] = list(conclusion.interval)
+    if conclusion.success_rate is not None:
+        body["success_rate"] = conclusion.success_rate
+        body["success_ci95"] = list(conclusion.success_interval or (0.0, 1.0))
+    if conclusion.stages:
+        body["final_choice"] = conclusion.stages
     atomic_write_text(path, json.dumps(body, indent=2) + "\n")
 
 

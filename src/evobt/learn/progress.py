@@ -1,4 +1,4 @@
-"""A one-line progress bar on the terminal: generation, episodes, best fitness, time left."""
+"""A one-line progress bar on the terminal: generation, episodes, the search's status, time left."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ class Progress:
         self._started = time.monotonic()
         self._start_generation: int | None = None
 
-    def update(self, generation: int, episodes: int, best_fitness: float, force: bool = False) -> None:
+    def update(self, generation: int, episodes: int, status: str, force: bool = False) -> None:
         if not self.enabled:
             return
         now = time.monotonic()
@@ -38,7 +38,7 @@ class Progress:
             seconds = (now - self._started) / made * (self.total - done)
             eta = f" {seconds:5.0f}s left"
         self.stream.write(
-            f"\r{bar} gen {done}/{self.total}  episodes {episodes:,}  best {best_fitness:.2f}{eta}   "
+            f"\r{bar} gen {done}/{self.total}  episodes {episodes:,}  {status}{eta}   "
         )
         self.stream.flush()
 

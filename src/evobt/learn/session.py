@@ -31,8 +31,9 @@ from evobt import __version__
 from evobt.errors import EvobtError
 from evobt.gp.cache import FitnessCache
 from evobt.gp.config import LearnConfig, load_config_file, make_config
-from evobt.gp.loop import Evolution, EvolutionState, GenerationRecord
 from evobt.gp.scoring import make_task_scorer
+from evobt.gp.search import Conclusion, GenerationRecord, SearchState, stop_reason
+from evobt.gp.searches import make_search
 from evobt.learn import checkpoint
 from evobt.learn.files import atomic_write_text
 from evobt.learn.outputs import CurvePoint, write_best, write_curve, write_final, write_tree_picture
@@ -51,6 +52,7 @@ class RunResult:
     generations: int
     episodes: int
     finished: bool
+    interval: tuple[float, float] | None = None
 
 
 def final_episode_seed(seed: int) -> int:
@@ -95,7 +97,7 @@ class RunFolder:
 
 
 class LearningSession:
-    """Drives :class:`Evolution` for one folder, with checkpoints and outputs."""
+    """Drives one search (:mod:`evobt.gp.searches`) for one folder, with checkpoints and outputs."""
 
     def __init__(
         self,
@@ -106,7 +108,7 @@ class LearningSession:
         quiet: bool = False,
         checkpoint_generations: int = 100,
         checkpoint_seconds: float = 10.0,
-        on_generation: Callable[[EvolutionState], None] | None = None,
+        on_generation: Callable[[SearchState], None] | None = None,
     ) -> None:
         self.config = config
         self.folder = folder
@@ -118,7 +120,7 @@ class LearningSession:
         self.task = config.load_task()
         vocabulary = self.task.pools[config.pool].vocabulary
         scorer = make_task_scorer(self.task, config.faults, config.seed, engine)
-        self.evolution = Evolution(config, vocabulary.conditions, vocabulary.actions, scorer)
+        self.search = make_search(config, vocabulary.conditions, vocabulary.actions, scorer)
         self.journal = checkpoint.Journal(folder.checkpoints / checkpoint.JOURNAL)
         self.points: list[CurvePoint] = []
         self._wall_before = 0.0
@@ -130,7 +132,7 @@ class LearningSession:
     def _clock(self) -> float:
         return self._wall_before + time.monotonic() - self._started
 
-    def start_new(self) -> EvolutionState:
+    def start_new(self) -> SearchState:
         self.folder.create()
         atomic_write_text(self.folder.config, tomli_w.dumps(self.config.to_dict()))
         self.folder.write_meta(self._meta("running"))
@@ -138,12 +140,12 @@ class LearningSession:
             (self.folder.checkpoints / stale).unlink(missing_ok=True)
         atomic_write_text(self.folder.log, LOG_HEADER)
         self.log.size = len(LOG_HEADER)
-        state = self.evolution.start(self._clock)
+        state = self.search.start(self._clock)
         self._after_generation(state)
         self._checkpoint(state)
         return state
 
-    def resume(self) -> EvolutionState:
+    def resume(self) -> SearchState:
         snapshot, used = checkpoint.read_snapshot(self.folder.checkpoints)
         if snapshot.config != self.config.to_dict():
             raise EvobtError(f"{self.folder.path}: config.toml does not match the checkpoint")
@@ -156,7 +158,7 @@ class LearningSession:
         entries = self.journal.load(snapshot.journal_bytes, snapshot.journal_sha256)
         self.log.cut_to(snapshot.log_bytes)
         self.points = _points_from_log(log_data.decode())
-        cache = FitnessCache(self.evolution.scorer, self.config.reevaluates)
+        cache = FitnessCache(self.search.scorer, self.config.reevaluates)
         cache.restore(entries)
         cache.journal.clear()
         rng = RandomStream(snapshot.rng_state)
@@ -170,11 +172,14 @@ class LearningSession:
         meta = self.folder.read_meta()
         meta["status"] = "running"
         self.folder.write_meta(meta)
-        return EvolutionState(snapshot.generation, snapshot.population, snapshot.fitness, rng, cache, [])
+        try:
+            return self.search.load(snapshot.search, snapshot.generation, rng, cache)
+        except (KeyError, TypeError, ValueError, IndexError) as exc:
+            raise EvobtError(f"{self.folder.path}: the checkpoint's search state is damaged ({exc})") from None
 
     # ----- running -----
 
-    def _after_generation(self, state: EvolutionState) -> None:
+    def _after_generation(self, state: SearchState) -> None:
         record = state.records[-1]
         state.records.clear()
         self.log.add_lines([_log_line(record)])
@@ -188,12 +193,11 @@ class LearningSession:
         self.journal.flush()
         self.log.flush()
 
-    def _checkpoint(self, state: EvolutionState) -> None:
+    def _checkpoint(self, state: SearchState) -> None:
         self._flush_logs()
         snapshot = checkpoint.Snapshot(
             generation=state.generation,
-            population=state.population,
-            fitness=state.fitness,
+            search=self.search.save(state),
             rng_state=state.rng.state,
             episodes=state.cache.episodes,
             journal_bytes=self.journal.size,
@@ -204,21 +208,21 @@ class LearningSession:
         )
         checkpoint.write_snapshot(self.folder.checkpoints, snapshot)
 
-    def run(self, state: EvolutionState) -> RunResult:
-        """Evolve to the end. Ctrl-C is honoured between generations, so the checkpoint
-        it leaves is always that of a whole generation."""
+    def run(self, state: SearchState) -> RunResult:
+        """Evolve to the end, then conclude. Ctrl-C is honoured between generations, so
+        the checkpoint it leaves is always that of a whole generation."""
         progress = Progress(self.config.generations, enabled=not self.quiet)
         last_checkpoint = time.monotonic()
         with _DeferredInterrupt() as interrupt:
-            while not self.evolution.finished(state):
-                self.evolution.step(state, self._clock)
+            while not self.search.finished(state):
+                self.search.step(state, self._clock)
                 self._after_generation(state)
                 now = time.monotonic()
                 due = state.generation % self.checkpoint_generations == 0
                 if due or now - last_checkpoint >= self.checkpoint_seconds:
                     self._checkpoint(state)
                     last_checkpoint = now
-                progress.update(state.generation, state.cache.episodes, self.points[-1].best_fitness)
+                progress.update(state.generation, state.cache.episodes, self.search.describe(state))
                 if interrupt.requested:
                     progress.close()
                     self._checkpoint(state)
@@ -227,21 +231,34 @@ class LearningSession:
                     meta.update(status="interrupted", interrupted=_now())
                     self.folder.write_meta(meta)
                     raise KeyboardInterrupt
-        progress.update(state.generation, state.cache.episodes, self.points[-1].best_fitness, force=True)
-        progress.close()
-        self._checkpoint(state)
+            progress.update(state.generation, state.cache.episodes, "choosing the tree to report", force=True)
+            progress.close()
+            self._checkpoint(state)
+            conclusion = self.search.conclude(state)
         (self.folder.checkpoints / checkpoint.PREVIOUS).unlink(missing_ok=True)
-        self._write_outputs(state, final=True)
+        self._write_outputs(state, final=True, conclusion=conclusion)
         meta = self.folder.read_meta()
-        meta.update(status="finished", finished=_now(), wall_s=round(self._clock(), 3))
+        meta.update(
+            status="finished",
+            finished=_now(),
+            wall_s=round(self._clock(), 3),
+            search=self.search.name,
+            stop_reason=stop_reason(self.config, state),
+            episodes=state.cache.episodes + conclusion.extra_episodes,
+        )
         self.folder.write_meta(meta)
-        best, fitness = state.best()
-        return RunResult(self.folder.path, " ".join(best), fitness, state.generation, state.cache.episodes, True)
+        return RunResult(
+            self.folder.path, " ".join(conclusion.tree), conclusion.fitness, state.generation,
+            state.cache.episodes + conclusion.extra_episodes, True, conclusion.interval,
+        )
 
-    def _write_outputs(self, state: EvolutionState, final: bool) -> None:
-        best, fitness = state.best()
+    def _write_outputs(self, state: SearchState, final: bool, conclusion: Conclusion | None = None) -> None:
+        if conclusion is None:
+            evaluations = state.cache.evaluations(state.best_tree)
+            conclusion = Conclusion(state.best_tree, state.best_fitness, evaluations)
+        best = conclusion.tree
         path = self.folder.path
-        write_best(path / "best.json", best, fitness, state.generation, state.cache.evaluations(best))
+        write_best(path / "best.json", conclusion, state.generation)
         where = f"scenario {self.config.scenario}" if self.config.task == "pickplace" else self.task.name
         title = f"{where}, {self.config.faults}, seed {self.config.seed}"
         write_curve(path / "curve.png", self.points, title)

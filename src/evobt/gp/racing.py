@@ -1,0 +1,385 @@
+"""The racing search: islands of the paper's GP whose members race for episodes, then an
+honest final choice.
+
+Why each part:
+
+- *Races.* Where actions fail, one episode says little about a tree. A new tree is scored
+  on ``race_start`` episodes; every generation it survives earns it ``race_step`` more,
+  up to ``race_max``. Lucky trees therefore fall back as their episodes grow, while the
+  trees that stay on top have long, reliable records. The ``n``-th episode of every tree
+  is the same episode (common random numbers), so trees are compared on the same luck.
+- *Islands.* ``islands`` populations evolve apart (the paper's offspring rules and
+  selection on each); every ``migrate_every`` generations each island sends its best
+  tree to the next one. Separate populations keep different partial solutions alive.
+- *Grafts.* Besides the paper's offspring, each island makes ``grafts`` offspring that
+  gain a small random subtree in one step (:mod:`evobt.gp.grafting`): branches that the
+  paper's one-node mutations only reach through steps that do not pay.
+- *Restarts.* An island whose best settled tree (one that has run a quarter of its race,
+  ``race_max / 4`` episodes) has not improved by 1 % for ``restart_after`` generations
+  starts again from random trees: a plateau such as "cube picked but never carried" is
+  left instead of polished. The leading island (the best best) never restarts, so the
+  search's furthest line keeps evolving while the others look elsewhere.
+- *A hall of fame* keeps the best distinct settled trees of the whole run, restarted
+  islands included.
+- *Final selection.* The hall and the best of each island are scored on
+  ``select_episodes`` episodes that learning never used, all on the same episodes, and
+  the best mean wins.
+- *Simplification.* Nodes whose removal does not lower the mean on those episodes are
+  removed, one at a time (a node that never changes the outcome costs length only).
+- *Confirmation.* The chosen tree is scored on ``confirm_episodes`` further unseen
+  episodes; that mean, with its 95 % interval and the success rate, is what the run
+  reports, so fresh episodes confirm it.
+
+Where actions never fail (``deterministic``), one episode per tree is enough and races
+are off. Like the paper's GP this module knows trees and numbers, never robots.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+from dataclasses import dataclass
+from typing import Any
+
+from evobt.genome.tokens import Tree, tree_length
+from evobt.gp.cache import BatchScorer, FitnessCache
+from evobt.gp.config import LearnConfig
+from evobt.gp.grafting import graft
+from evobt.gp.search import Clock, Conclusion, GenerationRecord, SearchState, reached_end
+from evobt.gp.selection import elites
+from evobt.gp.simplify import removals
+from evobt.gp.variation import MAX_ATTEMPTS, make_operators, make_tournament, make_variation
+from evobt.rng import RandomStream, mix64
+from evobt.stats import Z95, wilson_interval
+
+RACING_STREAM_SALT = 0x7AC1_0C5E
+SELECT_BASE = 1 << 40
+"""Episode indices of the final selection and simplification: never used in learning."""
+CONFIRM_BASE = 1 << 41
+"""Episode indices of the confirmation: used nowhere else."""
+ISLAND_TOP = 3
+"""How many of each island's best trees join the hall of fame's candidates."""
+IMPROVEMENT = 0.01
+"""The relative gain of an island's best settled tree that counts as progress (not noise)."""
+
+
+@dataclass
+class Island:
+    """One population, and when its best settled tree last improved."""
+
+    trees: list[Tree]
+    fitness: list[float]
+    best: float
+    improved: int
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "trees": [list(tree) for tree in self.trees],
+            "fitness": self.fitness,
+            "best": self.best,
+            "improved": self.improved,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Island:
+        return cls(
+            [tuple(tree) for tree in data["trees"]],
+            [float(value) for value in data["fitness"]],
+            float(data["best"]),
+            int(data["improved"]),
+        )
+
+
+@dataclass
+class Archipelago:
+    """The racing search's own state: its islands, the hall of fame, restarts so far."""
+
+    islands: list[Island]
+    hall: list[Tree]
+    restarts: int
+
+
+class RacingSearch:
+    """Runs the racing search of one configuration with one batch scorer."""
+
+    name = "racing"
+
+    def __init__(
+        self, config: LearnConfig, conditions: tuple[str, ...], actions: tuple[str, ...], scorer: BatchScorer
+    ) -> None:
+        self.config = config
+        self.scorer = scorer
+        self.conditions = conditions
+        self.actions = actions
+        noisy = config.reevaluates
+        self.start_count = config.race_start if noisy else 1
+        self.step_count = config.race_step if noisy else 0
+        self.max_count = config.race_max if noisy else 1
+        self.settled_count = max(self.start_count, self.max_count // 4)
+        self.variation = make_variation(config, conditions, actions)
+        self.tournament = make_tournament()
+        self.operators = make_operators(config, conditions, actions, RandomStream(0))
+
+    # ----- generations -----
+
+    def start(self, clock: Clock) -> SearchState:
+        """Generation 0: every island from distinct random trees, raced from the start."""
+        rng = RandomStream(mix64(self.config.seed ^ RACING_STREAM_SALT))
+        cache = FitnessCache(self.scorer, reevaluate=False)
+        islands = [Island(self._random_trees(rng, cache), [], 0.0, 0) for _ in range(self.config.islands)]
+        cache.resolve()
+        for island in islands:
+            island.fitness = cache.fitness_of(island.trees)
+            island.best = max(island.fitness)
+        state = SearchState(0, rng, cache, [], islands[0].trees[0], 0.0, Archipelago(islands, [], 0))
+        self._update_hall(state)
+        self._record(state, clock())
+        return state
+
+    def step(self, state: SearchState, clock: Clock) -> None:
+        config = self.config
+        rng = state.rng
+        cache = state.cache
+        world: Archipelago = state.extra
+        if self.step_count:
+            for island in world.islands:
+                for tree in island.trees:
+                    cache.request_up_to((tree,), min(self.max_count, cache.counts[tree] + self.step_count))
+            cache.resolve()
+            for island in world.islands:
+                island.fitness = cache.fitness_of(island.trees)
+        broods = []
+        for island in world.islands:
+            crossover_children, mutation_children = self.variation.offspring(
+                island.trees, island.fitness, rng, cache.counts
+            )
+            brood = crossover_children + mutation_children
+            brood += self._grafts(island, brood, rng, cache)
+            cache.request_up_to(brood, self.start_count)
+            broods.append(brood)
+        cache.resolve()
+        for island, brood in zip(world.islands, broods, strict=True):
+            self._select(island, brood, cache.fitness_of(brood), rng)
+        state.generation += 1
+        generation = state.generation
+        if config.migrate_every and len(world.islands) > 1 and generation % config.migrate_every == 0:
+            self._migrate(world)
+        leader = max(range(len(world.islands)), key=lambda index: world.islands[index].best)
+        for index, island in enumerate(world.islands):
+            settled = self._settled_best(island, cache)
+            if settled is not None and settled > island.best + IMPROVEMENT * abs(island.best):
+                island.best, island.improved = settled, generation
+            elif (
+                config.restart_after
+                and index != leader
+                and generation - island.improved >= config.restart_after
+            ):
+                self._restart(island, rng, cache, generation)
+                world.restarts += 1
+        self._update_hall(state)
+        self._record(state, clock())
+
+    def finished(self, state: SearchState) -> bool:
+        return reached_end(self.config, state)
+
+    def _random_trees(self, rng: RandomStream, cache: FitnessCache) -> list[Tree]:
+        """Distinct random trees never scored before, each scheduled for its first race."""
+        self.operators.rng = rng
+        trees: list[Tree] = []
+        chosen: set[Tree] = set()
+        for _ in range(self.config.population):
+            for _ in range(MAX_ATTEMPTS):
+                tree = self.operators.random_tree(self.config.initial_length)
+                if tree not in chosen and tree not in cache.counts:
+                    break
+            chosen.add(tree)
+            trees.append(tree)
+        cache.request_up_to(trees, self.start_count)
+        return trees
+
+    def _grafts(self, island: Island, brood: list[Tree], rng: RandomStream, cache: FitnessCache) -> list[Tree]:
+        """``grafts`` offspring of tournament-chosen parents, never a genome present or scored."""
+        count = min(self.config.grafts, len(island.trees))
+        if not count:
+            return []
+        self.operators.rng = rng
+        present = set(island.trees) | set(brood)
+        children = []
+        for parent in self.tournament(island.fitness, count, rng):
+            for _ in range(MAX_ATTEMPTS):
+                child = graft(self.operators, island.trees[parent])
+                if child is not None and child not in present and child not in cache.counts:
+                    children.append(child)
+                    present.add(child)
+                    break
+        return children
+
+    def _select(self, island: Island, brood: list[Tree], brood_fitness: list[float], rng: RandomStream) -> None:
+        """The paper's survivor rule: elites, then a tournament over parents and offspring."""
+        selectable = island.trees + brood
+        selectable_fitness = island.fitness + brood_fitness
+        chosen = elites(selectable_fitness, self.config.n_elites)
+        elite = set(chosen)
+        rest = [index for index in range(len(selectable)) if index not in elite]
+        winners = self.tournament(
+            [selectable_fitness[index] for index in rest], self.config.population - len(chosen), rng
+        )
+        chosen += [rest[index] for index in winners]
+        island.trees = [selectable[index] for index in chosen]
+        island.fitness = [selectable_fitness[index] for index in chosen]
+
+    def _migrate(self, world: Archipelago) -> None:
+        """Each island's best replaces the worst member of the next island (if not there)."""
+        bests = [island.trees[elites(island.fitness, 1)[0]] for island in world.islands]
+        fitness = [max(island.fitness) for island in world.islands]
+        for source, (tree, value) in enumerate(zip(bests, fitness, strict=True)):
+            target = world.islands[(source + 1) % len(world.islands)]
+            if tree in target.trees:
+                continue
+            worst = min(range(len(target.fitness)), key=target.fitness.__getitem__)
+            target.trees[worst] = tree
+            target.fitness[worst] = value
+
+    def _restart(self, island: Island, rng: RandomStream, cache: FitnessCache, generation: int) -> None:
+        island.trees = self._random_trees(rng, cache)
+        cache.resolve()
+        island.fitness = cache.fitness_of(island.trees)
+        island.best = max(island.fitness)
+        island.improved = generation
+
+    def _settled_best(self, island: Island, cache: FitnessCache) -> float | None:
+        """The best mean among settled members (a quarter of the race run), if any."""
+        settled = [
+            value
+            for tree, value in zip(island.trees, island.fitness, strict=True)
+            if cache.counts[tree] >= self.settled_count
+        ]
+        return max(settled) if settled else None
+
+    def _update_hall(self, state: SearchState) -> None:
+        """Keep the best distinct settled trees seen so far (by their current mean)."""
+        world: Archipelago = state.extra
+        cache = state.cache
+        entrants = list(world.hall)
+        for island in world.islands:
+            for index in elites(island.fitness, ISLAND_TOP):
+                tree = island.trees[index]
+                if cache.counts[tree] >= self.settled_count and tree not in entrants:
+                    entrants.append(tree)
+        ranked = elites(cache.fitness_of(entrants), self.config.select_candidates)
+        world.hall = [entrants[index] for index in ranked]
+
+    def _record(self, state: SearchState, wall_s: float) -> None:
+        world: Archipelago = state.extra
+        cache = state.cache
+        if world.hall:
+            best = world.hall[0]
+        else:
+            members = [tree for island in world.islands for tree in island.trees]
+            best = members[elites(cache.fitness_of(members), 1)[0]]
+        state.best_tree, state.best_fitness = best, cache.fitness(best)
+        everyone = [value for island in world.islands for value in island.fitness]
+        state.records.append(
+            GenerationRecord(
+                state.generation, cache.episodes, state.best_fitness, statistics.fmean(everyone),
+                tree_length(best), wall_s,
+            )
+        )
+
+    # ----- the final choice -----
+
+    def candidates(self, state: SearchState) -> list[Tree]:
+        """The hall of fame, then the best few of each island, without repeats."""
+        world: Archipelago = state.extra
+        chosen = list(world.hall)
+        for island in world.islands:
+            for index in elites(island.fitness, ISLAND_TOP):
+                if island.trees[index] not in chosen:
+                    chosen.append(island.trees[index])
+        return chosen
+
+    def _score_on(self, trees: list[Tree], base: int, count: int) -> list[tuple[list[float], list[bool]]]:
+        """Each tree on the same ``count`` episodes from index ``base``."""
+        episodes = [base + k for k in range(count)]
+        fitness, completed = self.scorer([tree for tree in trees for _ in range(count)], episodes * len(trees))
+        return [
+            (list(fitness[k : k + count]), list(completed[k : k + count])) for k in range(0, len(trees) * count, count)
+        ]
+
+    def conclude(self, state: SearchState) -> Conclusion:
+        config = self.config
+        count = config.select_episodes
+        candidates = self.candidates(state)
+        means = [math.fsum(values) / count for values, _ in self._score_on(candidates, SELECT_BASE, count)]
+        spent = len(candidates) * count
+        (winner,) = elites(means, 1)
+        tree, mean = candidates[winner], means[winner]
+        selected_length = tree_length(tree)
+        if config.simplify:
+            checker = self.operators.checker
+            while True:
+                shorter = [option for option in removals(tree) if checker.is_valid(option)]
+                if not shorter:
+                    break
+                option_means = [
+                    math.fsum(values) / count for values, _ in self._score_on(shorter, SELECT_BASE, count)
+                ]
+                spent += len(shorter) * count
+                (best,) = elites(option_means, 1)
+                if option_means[best] < mean:
+                    break
+                tree, mean = shorter[best], option_means[best]
+        confirm = config.confirm_episodes
+        [(values, completed)] = self._score_on([tree], CONFIRM_BASE, confirm)
+        spent += confirm
+        fitness = math.fsum(values) / confirm
+        spread = statistics.stdev(values) if confirm > 1 else 0.0
+        half = Z95 * spread / math.sqrt(confirm)
+        successes = sum(completed)
+        return Conclusion(
+            tree,
+            fitness,
+            confirm,
+            interval=(fitness - half, fitness + half),
+            success_rate=successes / confirm,
+            success_interval=wilson_interval(successes, confirm),
+            extra_episodes=spent,
+            stages={
+                "candidates": len(candidates),
+                "selection_episodes": count,
+                "selected_fitness": means[winner],
+                "selected_length": selected_length,
+                "simplified_fitness": mean,
+                "length": tree_length(tree),
+            },
+        )
+
+    def describe(self, state: SearchState) -> str:
+        world: Archipelago = state.extra
+        low, high = state.cache.interval(state.best_tree)
+        count = state.cache.counts[state.best_tree]
+        return (
+            f"{len(world.islands)} islands, {world.restarts} restarts  best {state.best_fitness:.2f} "
+            f"[{low:.2f}, {high:.2f}] on {count} ep"
+        )
+
+    # ----- checkpoints -----
+
+    def save(self, state: SearchState) -> dict[str, Any]:
+        world: Archipelago = state.extra
+        return {
+            "islands": [island.to_dict() for island in world.islands],
+            "hall": [list(tree) for tree in world.hall],
+            "restarts": world.restarts,
+        }
+
+    def load(self, data: dict[str, Any], generation: int, rng: RandomStream, cache: FitnessCache) -> SearchState:
+        world = Archipelago(
+            [Island.from_dict(item) for item in data["islands"]],
+            [tuple(tree) for tree in data["hall"]],
+            int(data["restarts"]),
+        )
+        state = SearchState(generation, rng, cache, [], world.islands[0].trees[0], 0.0, world)
+        self._record(state, 0.0)
+        state.records.clear()
+        return state
