@@ -18,8 +18,7 @@ from typing import Any
 
 from evobt.errors import EvobtError
 from evobt.rng import MAX_SEED
-from evobt.tasks.base import Task
-from evobt.tasks.pickplace.faults import FaultLevel
+from evobt.tasks.base import Task, noise_free
 from evobt.tasks.pickplace.task import PickPlaceTask
 from evobt.tasks.registry import load_task
 
@@ -124,17 +123,6 @@ def _pickplace(scenario: object, delta: object) -> Task:
 @functools.cache
 def _load(spec: str) -> Task:
     return load_task(spec)
-
-
-def noise_free(task: Task, faults: str) -> bool:
-    """Whether actions never fail at this level: the task says so (``noise_free``), or
-    for the paper's task all probabilities are 0; otherwise the level is 'deterministic'."""
-    if hasattr(task, "noise_free"):
-        return bool(task.noise_free(faults))
-    level = task.fault_levels[faults]
-    if isinstance(level, FaultLevel):
-        return not any((level.locfail, level.pickfail, level.placefail, level.drop, level.lost))
-    return faults == "deterministic"
 
 
 def _check(config: LearnConfig, task: Task) -> None:

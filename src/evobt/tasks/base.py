@@ -33,6 +33,7 @@ from evobt.engine.episode import EpisodeLimits, run_episode
 from evobt.engine.nodes import Behavior
 from evobt.genome.tokens import Tree, Vocabulary
 from evobt.rng import RandomStream
+from evobt.tasks.pickplace.faults import FaultLevel
 
 
 @dataclass(frozen=True)
@@ -71,6 +72,17 @@ class Task(Protocol):
     def score_episode(self, tree: Tree, faults: str, stream: RandomStream) -> EpisodeOutcome:
         """One episode of ``tree`` at fault level ``faults``, drawing only from ``stream``."""
         ...
+
+
+def noise_free(task: Task, faults: str) -> bool:
+    """Whether actions never fail at this level: the task says so (``noise_free``), or
+    for the paper's task all probabilities are 0; otherwise the level is 'deterministic'."""
+    if hasattr(task, "noise_free"):
+        return bool(task.noise_free(faults))
+    level = task.fault_levels[faults]
+    if isinstance(level, FaultLevel):
+        return not any((level.locfail, level.pickfail, level.placefail, level.drop, level.lost))
+    return faults == "deterministic"
 
 
 class SimulatorTask:

@@ -34,7 +34,7 @@ from evobt.engine.status import Status
 from evobt.genome.forms import tree_to_text
 from evobt.genome.tokens import FALLBACK, SEQUENCE, UP, Tree, Vocabulary
 from evobt.rng import RandomStream
-from evobt.tasks.base import SimulatorTask
+from evobt.tasks.base import SimulatorTask, noise_free
 
 TREE_SEED = 0x7A5C
 TREES_PER_POOL = 40
@@ -312,8 +312,6 @@ def _global_generators_kept() -> Iterator[Callable[[int], None]]:
 
 
 def _is_noise_free(task: Any, level: str) -> bool:
-    from evobt.gp.config import noise_free  # evobt.gp imports the task registry, which imports this module
-
     try:
         return noise_free(task, level)
     except Exception:
