@@ -5,12 +5,14 @@ from __future__ import annotations
 import csv
 import json
 import random
+import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
 from evobt.genome.tokens import Vocabulary
+from evobt.gp import compiled as gp_compiled
 from evobt.gp.cache import FitnessCache
 from evobt.gp.compiled import VARIATION_ENV
 from evobt.gp.config import PRESETS, LearnConfig, make_config
@@ -225,13 +227,20 @@ def test_make_variation_prefers_the_compiled_one_unless_told(monkeypatch: pytest
 
 def test_without_the_extension_the_python_definition_is_used(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.delenv(VARIATION_ENV, raising=False)
-    monkeypatch.setitem(sys.modules, "evobt.fast.variation", None)
+    monkeypatch.setattr(gp_compiled, "_registered", None)  # as when evobt.fast.variation failed to import
     config = make_config({})
     vocabulary = pool("scenario1").vocabulary
     assert isinstance(make_variation(config, vocabulary.conditions, vocabulary.actions), PythonVariation)
     assert make_tournament() is tournament
     with pytest.raises(ImportError):
         make_variation(config, vocabulary.conditions, vocabulary.actions, compiled=True)
+
+
+def test_a_fresh_process_that_imports_only_the_gp_gets_the_compiled_loops() -> None:
+    """evobt.gp never imports evobt.fast; ``import evobt``, run first, registers them."""
+    probe = "from evobt.gp.compiled import compiled_module; print(compiled_module().__name__)"
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "evobt.fast.variation"
 
 
 def test_a_build_from_other_source_is_not_used(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -6,7 +6,14 @@ The paper's pick-and-place task is built in; :func:`evaluate` scores a tree on i
 
 __version__ = "0.1.0"
 
+import contextlib  # noqa: E402
+
 from evobt.evaluate import Evaluation, evaluate, evaluate_many  # noqa: E402
 from evobt.tasks.check import check_task  # noqa: E402
+
+# The compiled GP loops register themselves with evobt.gp, which sits below evobt.fast and
+# never imports it; this import runs before any other evobt module. Not built: Python loops.
+with contextlib.suppress(ImportError):
+    import evobt.fast.variation as _compiled_loops  # noqa: F401
 
 __all__ = ["Evaluation", "__version__", "check_task", "evaluate", "evaluate_many"]

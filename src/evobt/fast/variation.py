@@ -10,17 +10,20 @@ fitness cache's counts only grow); pass a new mapping object otherwise.
 A population holding a tree that is not a well-formed tree of the pool's tokens (never
 the case in a run, whose trees all come from the operators) is handed to the Python
 definition. Importing this module raises :class:`ImportError` when the extension was not
-built, or was built from older source than the ``_variation.c`` beside it.
+built, or was built from older source than the ``_variation.c`` beside it; once
+imported, it registers itself with :mod:`evobt.gp.compiled`, which the GP asks.
 """
 
 from __future__ import annotations
 
 import hashlib
+import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from evobt.fast import _variation as _c
 from evobt.genome.tokens import FALLBACK, SEQUENCE, UP, Tree
+from evobt.gp.compiled import register_compiled
 from evobt.gp.config import LearnConfig
 from evobt.gp.variation import MAX_ATTEMPTS, PythonVariation
 from evobt.rng import RandomStream
@@ -71,3 +74,6 @@ class CompiledVariation:
         if made is None:
             return self._python.offspring(population, list(fitness), rng, scored)
         return made
+
+
+register_compiled(sys.modules[__name__])

@@ -2,28 +2,35 @@
 
 :mod:`evobt.fast.variation` (a C extension, where built) holds compiled versions of the
 variation, the knockout tournament and the fitness cache's requests; each gives the
-results and the random draws of its Python definition. They are used where built unless
-the environment variable ``EVOBT_VARIATION=python`` is set or ``compiled=False`` is
-passed where offered; ``compiled=True`` requires them. The Python definitions stay the
-readable ones, and the switch lets tests and benchmarks compare the two.
+results and the random draws of its Python definition. evobt.gp sits below evobt.fast
+and never imports it: the compiled module registers itself here when imported, and
+``import evobt`` (run before any of its modules) imports it, so every process has it
+where it is built. It is used unless the environment variable ``EVOBT_VARIATION=python``
+is set or ``compiled=False`` is passed where offered; ``compiled=True`` requires it. The
+Python definitions stay the readable ones, and the switch lets tests and benchmarks
+compare the two.
 """
 
 from __future__ import annotations
 
-import importlib
 import os
 from types import ModuleType
 
 VARIATION_ENV = "EVOBT_VARIATION"
 
+_registered: ModuleType | None = None
+
+
+def register_compiled(module: ModuleType) -> None:
+    """Make ``module`` (``tournament``, ``request_all``, ``CompiledVariation``) the compiled loops."""
+    global _registered
+    _registered = module
+
 
 def compiled_module(compiled: bool | None = None) -> ModuleType | None:
-    """:mod:`evobt.fast.variation` if asked for (or not refused and built), else None."""
+    """The registered compiled loops if asked for (or not refused and built), else None."""
     if compiled is False or (compiled is None and os.environ.get(VARIATION_ENV, "").strip().lower() == "python"):
         return None
-    try:
-        return importlib.import_module("evobt.fast.variation")
-    except ImportError:
-        if compiled:
-            raise
-        return None
+    if compiled and _registered is None:
+        raise ImportError("the compiled variation is not built (or was built from older source); run `make install`")
+    return _registered
