@@ -143,9 +143,9 @@ class LearningTiming:
 def learning_timing(faults: str, generations: int, engine: str) -> LearningTiming:
     """One GP run in-process (operators, cache and evaluation; no run folder), if evobt.gp is there."""
     try:
+        from evobt.evaluate.scoring import make_scorer
         from evobt.gp.config import LearnConfig
         from evobt.gp.loop import Evolution
-        from evobt.gp.scoring import make_scorer
         from evobt.gp.variation import PythonVariation
         from evobt.tasks.pickplace.pools import pool
 
@@ -173,12 +173,8 @@ def learning_timing(faults: str, generations: int, engine: str) -> LearningTimin
     return LearningTiming(faults, state.generation + 1, seconds, state.cache.episodes, evaluation[0], "", variation)
 
 
-def learn_process_seconds(faults: str, generations: int, engine: str) -> float | None:
-    """A whole ``evobt learn`` process (start-up, run folder, final evaluation), if the command exists."""
-    from evobt.cli import COMMAND_MODULES
-
-    if "learn" not in COMMAND_MODULES:
-        return None
+def learn_process_seconds(faults: str, generations: int, engine: str) -> float:
+    """A whole ``evobt learn`` process (start-up, run folder, final evaluation)."""
     with tempfile.TemporaryDirectory() as folder:
         command = [
             *evobt_command(),

@@ -86,7 +86,5 @@ def run_benchmark(plan: Plan, progress: Callable[[str], None] = lambda _: None) 
         timing = measure.learning_timing(level, plan.generations, "auto")
         results.learning.append(timing)
         if plan.learn_process and not timing.skipped:
-            seconds = measure.learn_process_seconds(level, plan.generations, "auto")
-            if seconds is not None:
-                results.learn_process_s[level] = seconds
+            results.learn_process_s[level] = measure.learn_process_seconds(level, plan.generations, "auto")
     return results

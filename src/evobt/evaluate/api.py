@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 from evobt.errors import EvobtError
 from evobt.evaluate.evaluators import Evaluator, get_evaluator
+from evobt.evaluate.scoring import make_task_scorer
 from evobt.genome.forms import read_tree, tree_to_text
 from evobt.genome.rules import check_well_formed
 from evobt.genome.tokens import Tree, Vocabulary, tree_length
@@ -84,8 +85,6 @@ def _evaluate_task(
     task: Task, trees: Iterable[str | Sequence[str]], faults: object, episodes: int, seed: int
 ) -> list[Evaluation]:
     """Any task other than pick-and-place: scored as learning scores it, episode by episode."""
-    from evobt.gp.scoring import make_task_scorer  # evobt.gp imports evobt.evaluate
-
     level = task.default_faults if faults is None else faults
     if not isinstance(level, str) or level not in task.fault_levels:
         known = ", ".join(task.fault_levels)

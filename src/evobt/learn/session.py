@@ -29,10 +29,10 @@ import tomli_w
 
 from evobt import __version__
 from evobt.errors import EvobtError
+from evobt.evaluate.scoring import make_task_scorer
 from evobt.gp.cache import FitnessCache
 from evobt.gp.config import LearnConfig, load_config_file, make_config
 from evobt.gp.loop import Evolution, EvolutionState, GenerationRecord
-from evobt.gp.scoring import make_task_scorer
 from evobt.learn import checkpoint
 from evobt.learn.files import atomic_write_text
 from evobt.learn.outputs import CurvePoint, write_best, write_curve, write_final, write_tree_picture

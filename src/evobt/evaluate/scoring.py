@@ -1,7 +1,8 @@
-"""How the GP asks for fitness: a batch of (genome, episode) pairs, for any task.
+"""How the GP gets fitness: a batch scorer of (genome, episode) pairs, for any task.
 
 The paper's task goes through the evaluator registry (the compiled engine when built);
-any other task is scored episode by episode through its own ``score_episode``.
+any other task is scored episode by episode through its own ``score_episode``. The GP
+only sees the :data:`~evobt.gp.cache.BatchScorer` made here, so it never picks engines.
 """
 
 from __future__ import annotations
