@@ -1,11 +1,13 @@
 """The font pictures are drawn and measured with: DejaVu Sans, which matplotlib ships.
 
 DejaVu has the ``→`` mark; if it cannot be found, Pillow's built-in font is used and
-the Sequence mark falls back to ``->``.
+the Sequence mark falls back to ``->``. The font is found without importing matplotlib
+(which takes a large part of a second).
 """
 
 from __future__ import annotations
 
+import importlib.util
 from functools import cache
 from pathlib import Path
 
@@ -19,11 +21,11 @@ Font = ImageFont.FreeTypeFont | ImageFont.ImageFont
 
 @cache
 def _dejavu(bold: bool) -> Path | None:
-    try:
-        import matplotlib
-    except ImportError:
+    spec = importlib.util.find_spec("matplotlib")
+    if spec is None or spec.origin is None:
         return None
-    path = Path(matplotlib.get_data_path()) / "fonts" / "ttf" / ("DejaVuSans-Bold.ttf" if bold else "DejaVuSans.ttf")
+    data = Path(spec.origin).with_name("mpl-data")  # what matplotlib.get_data_path() gives
+    path = data / "fonts" / "ttf" / ("DejaVuSans-Bold.ttf" if bold else "DejaVuSans.ttf")
     return path if path.is_file() else None
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from evobt.genome.forms import tree_to_text
 from evobt.genome.tokens import Tree
-from evobt.learn.files import atomic_write_text
+from evobt.learn.files import atomic_write_bytes, atomic_write_text
 from evobt.stats import wilson_interval
 
 
@@ -47,24 +47,10 @@ def write_final(path: Path, tree: Tree, fitness: list[float], completed: list[bo
 
 def write_curve(path: Path, points: list[CurvePoint], title: str) -> None:
     """Best fitness against cumulative episodes, as in the paper's figures."""
-    import matplotlib
+    from evobt.learn.curve import render_curve
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    figure, axes = plt.subplots(figsize=(6, 4), dpi=100)
-    axes.plot([p.episodes for p in points], [p.best_fitness for p in points], color="tab:blue")
-    axes.set_xlabel("episodes")
-    axes.set_ylabel("best fitness")
-    axes.set_title(title)
-    low = min(p.best_fitness for p in points)
-    axes.set_ylim(bottom=max(low, -1000) - 10, top=max(p.best_fitness for p in points) + 10)
-    axes.grid(alpha=0.3)
-    figure.tight_layout()
-    temporary = path.with_name(f".{path.name}.tmp.png")
-    figure.savefig(temporary)
-    plt.close(figure)
-    temporary.replace(path)
+    png = render_curve([p.episodes for p in points], [p.best_fitness for p in points], title)
+    atomic_write_bytes(path, png)
 
 
 def write_tree_picture(path: Path, tree: Tree) -> None:
