@@ -1,4 +1,9 @@
-"""The ``evobt`` command. Each sub-command lives in a module of this package."""
+"""The ``evobt`` command. Each sub-command lives in a module of this package.
+
+A command line imports only the module of its own sub-command (and what that module
+uses), so that ``evobt learn`` does not pay for the imports of ``evobt experiment`` or
+``evobt transfer``; help and usage errors without a known sub-command load them all.
+"""
 
 from __future__ import annotations
 
@@ -21,20 +26,23 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"error: {message} (see '{self.prog} --help')\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of sub-command ``command`` alone if it is one, else of every sub-command."""
     parser = OneLineParser(prog="evobt", description="Learn behavior trees with genetic programming.")
     parser.add_argument("--version", action="version", version=f"evobt {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     commands.required = True
-    for name in COMMAND_MODULES:
+    modules = [name for name in COMMAND_MODULES if name.rstrip("_") == command] or COMMAND_MODULES
+    for name in modules:
         module = importlib.import_module(f"evobt.cli.{name}")
         module.register(commands)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    words = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(next((word for word in words if not word.startswith("-")), None))
+    args = parser.parse_args(words)
     try:
         return int(args.run(args) or 0)
     except EvobtError as exc:

@@ -18,7 +18,6 @@ from evobt.errors import EvobtError
 from evobt.export.dot import to_dot
 from evobt.export.nested import nest
 from evobt.export.png import render_png
-from evobt.export.svg import render_svg
 
 RENDERERS = ("auto", "graphviz", "python")
 DOT_TIMEOUT_SECONDS = 60
@@ -61,7 +60,11 @@ def _render(tree: Sequence[str], output_format: str, renderer: str) -> bytes:
             return drawn
         if renderer == "graphviz":
             raise EvobtError("Graphviz 'dot' is not installed or failed; use the python renderer")
-    return render_png(tokens) if output_format == "png" else render_svg(tokens).encode("utf-8")
+    if output_format == "png":
+        return render_png(tokens)
+    from evobt.export.svg import render_svg  # its XML escaping imports urllib and http: 20 ms a learning run skips
+
+    return render_svg(tokens).encode("utf-8")
 
 
 def svg_bytes(tree: Sequence[str], renderer: str = "auto") -> bytes:
