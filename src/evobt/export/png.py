@@ -60,5 +60,5 @@ def render_png(tree: Sequence[str], scale: float = 2.0) -> bytes:
     for node in placed.nodes:
         _draw_node(draw, node, scale)
     buffer = io.BytesIO()
-    image.save(buffer, format="PNG", optimize=True)
+    image.save(buffer, format="PNG")  # optimize=True would make it 10 % smaller and four times slower to write
     return buffer.getvalue()

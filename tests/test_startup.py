@@ -1,0 +1,67 @@
+"""A run's fixed costs: what ``evobt learn`` imports, and its curve.png drawn without matplotlib."""
+
+from __future__ import annotations
+
+import io
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from PIL import Image
+
+from evobt.learn.curve import HEIGHT, LINE_COLOUR, WIDTH, nice_ticks, render_curve, tick_label
+
+# Each is imported by some command, never by a learning run.
+NOT_FOR_LEARNING = (
+    "numpy", "matplotlib", "ray", "mujoco", "py_trees", "behaviortreepy", "multiprocessing", "defusedxml",
+    "xml.sax.saxutils", "evobt.experiments", "evobt.bench", "evobt.interop", "evobt.sims", "evobt.cli.experiment",
+)
+
+
+def test_a_learning_run_imports_only_what_it_uses(tmp_path: Path) -> None:
+    probe = (
+        "import sys\n"
+        "from evobt.cli import main\n"
+        f"code = main(['learn', '--generations', '2', '--out', {str(tmp_path / 'run')!r}, '--quiet'])\n"
+        f"print(code, [name for name in {NOT_FOR_LEARNING!r} if name in sys.modules])\n"
+    )
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=True)
+    assert done.stdout.strip() == "0 []", done.stderr
+    assert (tmp_path / "run" / "curve.png").stat().st_size > 0
+
+
+def test_help_without_a_command_still_lists_every_command() -> None:
+    done = subprocess.run([sys.executable, "-m", "evobt", "--help"], capture_output=True, text=True, check=True)
+    for command in ("evaluate", "learn", "experiment", "bench", "export", "import", "show", "transfer"):
+        assert f"    {command}" in done.stdout
+
+
+def test_the_curve_is_a_png_with_its_line_inside_the_axes() -> None:
+    episodes = list(range(30, 30 * 500, 30))
+    fitness = [-790.0 + 775.0 * index / len(episodes) for index in range(len(episodes))]
+    image = Image.open(io.BytesIO(render_curve(episodes, fitness, "scenario 1, stoch3, seed 0"))).convert("RGB")
+    assert image.size == (WIDTH, HEIGHT)
+    blue = tuple(int(LINE_COLOUR[k : k + 2], 16) for k in (1, 3, 5))
+    columns = [x for x in range(WIDTH) for y in range(0, HEIGHT, 2) if image.getpixel((x, y)) == blue]
+    assert columns and min(columns) > 60 and max(columns) < WIDTH - 10
+    dark = sum(1 for x in range(0, 70) for y in range(HEIGHT) if sum(image.getpixel((x, y))) < 200)
+    assert dark > 100  # the y tick labels and the axis label
+
+
+@pytest.mark.parametrize(
+    ("episodes", "fitness"),
+    [([30], [-788.0]), ([30, 60], [float("nan"), float("inf")]), ([30, 60, 90], [-5e9, -700.0, -15.0]), ([], [])],
+)
+def test_odd_curves_still_draw(episodes: list[int], fitness: list[float]) -> None:
+    assert Image.open(io.BytesIO(render_curve(episodes, fitness, "t"))).size == (WIDTH, HEIGHT)
+
+
+def test_ticks_are_round_and_labels_are_short() -> None:
+    assert nice_ticks(-700.0, 14_500.0, 8, whole=True) == ([0.0, 2000.0, 4000.0, 6000.0, 8000.0, 10000.0, 12000.0,
+                                                           14000.0], 2000.0)
+    assert nice_ticks(28.9, 31.1, 8, whole=True) == ([29.0, 30.0, 31.0], 1.0)
+    assert nice_ticks(-798.0, -776.0, 7)[1] == 5.0
+    assert [tick_label(value, 50_000.0) for value in (0.0, 50_000.0, 250_000.0)] == ["0", "50k", "250k"]
+    assert [tick_label(value, 2.5) for value in (-7.5, -5.0, -0.0)] == ["-7.5", "-5.0", "0"]
+    assert tick_label(0.30000000000000004, 0.1) == "0.3"
