@@ -35,6 +35,7 @@ from evobt.gp.config import LearnConfig, load_config_file, make_config
 from evobt.gp.loop import Evolution, EvolutionState, GenerationRecord
 from evobt.learn import checkpoint
 from evobt.learn.files import atomic_write_text
+from evobt.learn.lock import folder_lock
 from evobt.learn.outputs import CurvePoint, write_best, write_curve, write_final, write_tree_picture
 from evobt.learn.progress import Progress
 from evobt.rng import RandomStream, mix64
@@ -310,15 +311,16 @@ def learn(
     checkpoint_generations: int = 100,
     checkpoint_seconds: float = 10.0,
 ) -> RunResult:
-    """Run a new learning run into ``out`` (refused if it already holds a run)."""
+    """Run a new learning run into ``out`` (refused if it already holds a run, or another process writes there)."""
     folder = RunFolder(out or default_folder(config))
-    if folder.holds_run():
-        raise EvobtError(f"{folder.path} already holds a run; continue it with --resume {folder.path}")
     session = LearningSession(
         config, folder, engine=engine, quiet=quiet,
         checkpoint_generations=checkpoint_generations, checkpoint_seconds=checkpoint_seconds,
     )
-    return session.run(session.start_new())
+    with folder_lock(folder.path):
+        if folder.holds_run():
+            raise EvobtError(f"{folder.path} already holds a run; continue it with --resume {folder.path}")
+        return session.run(session.start_new())
 
 
 def resume(
@@ -329,10 +331,20 @@ def resume(
     checkpoint_generations: int = 100,
     checkpoint_seconds: float = 10.0,
 ) -> RunResult:
-    """Continue the run in ``path`` from its newest intact checkpoint."""
+    """Continue the run in ``path`` from its newest intact checkpoint (refused if another process writes there)."""
     folder = RunFolder(path)
     if not folder.path.is_dir() or not folder.config.exists():
         raise EvobtError(f"{path} is not a run folder (no config.toml)")
+    with folder_lock(folder.path):
+        return _resume(
+            path, folder, engine=engine, quiet=quiet,
+            checkpoint_generations=checkpoint_generations, checkpoint_seconds=checkpoint_seconds,
+        )
+
+
+def _resume(
+    path: Path, folder: RunFolder, *, engine: str, quiet: bool, checkpoint_generations: int, checkpoint_seconds: float
+) -> RunResult:
     config = make_config(load_config_file(folder.config))
     if folder.read_meta().get("status") == "finished" and (folder.path / "final.json").exists():
         try:
