@@ -10,8 +10,12 @@ every worker can reach (on a cluster: a shared one).
 from __future__ import annotations
 
 import concurrent.futures
+import ctypes
 import multiprocessing
+import os
+import signal
 import socket
+import sys
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures.process import BrokenProcessPool
 
@@ -20,6 +24,17 @@ from evobt.experiments.runs import RunOutcome, RunSpec, execute_run
 
 MAX_POOL_RESTARTS = 3
 StartedHook = Callable[[int], None]
+PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
+
+
+def _end_with(parent: int) -> None:
+    """Start of a local worker: end when the experiment's process ends, even by SIGKILL, so
+    that no orphan goes on writing a run (and holding its folder's lock) after it. Linux
+    only; elsewhere an orphaned worker ends after its current run."""
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent:  # it ended before the line above
+        os._exit(1)
 
 
 def run_local(specs: Sequence[RunSpec], jobs: int, on_running: StartedHook | None = None) -> Iterator[RunOutcome]:
@@ -30,7 +45,9 @@ def run_local(specs: Sequence[RunSpec], jobs: int, on_running: StartedHook | Non
     deaths: dict[tuple[str, int], int] = {}
     context = multiprocessing.get_context("spawn")
     while pending:
-        with concurrent.futures.ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+        with concurrent.futures.ProcessPoolExecutor(
+            max_workers=jobs, mp_context=context, initializer=_end_with, initargs=(os.getpid(),)
+        ) as pool:
             futures = {pool.submit(execute_run, spec): spec for spec in pending}
             if on_running is not None:
                 on_running(min(jobs, len(futures)))

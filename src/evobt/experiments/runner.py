@@ -6,7 +6,9 @@ Layout of an experiment folder::
     <condition>/run-<k>/      one run folder per run (see evobt.learn.session)
     curves.csv, curves.png, curves.svg, summary.md
 
-Running the same command again keeps finished runs and resumes unfinished ones.
+Running the same command again keeps finished runs and resumes unfinished ones. While
+an experiment runs, its folder refuses a second experiment process (and each run folder
+another writer): see :mod:`evobt.learn.lock`.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from evobt.experiments.report import write_report
 from evobt.experiments.runs import RunOutcome, RunSpec
 from evobt.gp.config import make_config
 from evobt.learn.files import atomic_write_text
+from evobt.learn.lock import folder_lock
 
 
 @dataclass
@@ -130,18 +133,19 @@ def run_experiment(
         raise EvobtError(f"unknown executor {executor!r}; use local or ray")
     if executor == "ray" and ray_address:
         check_reachable(ray_address)
-    _check_folder(folder, asked)
-    progress = ExperimentProgress(experiment.name, len(specs), enabled=not quiet)
-    progress.draw()
-    if executor == "local":
-        outcomes_iter = run_local(specs, jobs, progress.set_running)
-    else:
-        outcomes_iter = run_ray(specs, jobs, ray_address, progress.set_running)
-    result = ExperimentResult(folder)
-    for outcome in outcomes_iter:
-        result.outcomes.append(outcome)
-        progress.finished(outcome)
-    progress.close()
-    result.outcomes.sort(key=lambda outcome: (outcome.condition, outcome.index))
-    write_report(experiment, folder, runs, [o for o in result.outcomes if o.ok])
+    with folder_lock(folder):  # its runs lock their own folders, in the workers
+        _check_folder(folder, asked)
+        progress = ExperimentProgress(experiment.name, len(specs), enabled=not quiet)
+        progress.draw()
+        if executor == "local":
+            outcomes_iter = run_local(specs, jobs, progress.set_running)
+        else:
+            outcomes_iter = run_ray(specs, jobs, ray_address, progress.set_running)
+        result = ExperimentResult(folder)
+        for outcome in outcomes_iter:
+            result.outcomes.append(outcome)
+            progress.finished(outcome)
+        progress.close()
+        result.outcomes.sort(key=lambda outcome: (outcome.condition, outcome.index))
+        write_report(experiment, folder, runs, [o for o in result.outcomes if o.ok])
     return result

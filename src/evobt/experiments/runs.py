@@ -12,6 +12,7 @@ from typing import Any
 from evobt.errors import EvobtError
 from evobt.gp.config import make_config
 from evobt.learn import learn, resume
+from evobt.learn.lock import folder_lock
 from evobt.learn.session import RunFolder
 
 
@@ -50,7 +51,8 @@ def execute_run(spec: RunSpec) -> RunOutcome:
                 resume(folder, quiet=True)
             else:
                 if folder.exists():
-                    shutil.rmtree(folder)
+                    with folder_lock(folder):  # a folder that another process writes in is refused, not removed
+                        shutil.rmtree(folder)
                 learn(make_config(spec.config), folder, quiet=True)
         return RunOutcome(spec.condition, spec.index, spec.folder)
     except EvobtError as exc:
