@@ -14,7 +14,6 @@ import contextlib
 import fcntl
 import os
 import shlex
-import socket
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -31,7 +30,7 @@ def holder_text() -> str:
     program = Path(sys.argv[0] if sys.argv else "python")
     name = f"python -m {program.parent.name}" if program.name == "__main__.py" else program.name
     command = " ".join([name, *map(shlex.quote, sys.argv[1:])])
-    return f"pid {os.getpid()} on {socket.gethostname()} ({command})"[:MAX_HOLDER_CHARS]
+    return f"pid {os.getpid()} on {os.uname().nodename} ({command})"[:MAX_HOLDER_CHARS]
 
 
 def _holder(descriptor: int) -> str:
