@@ -17,7 +17,13 @@ import pytest
 from evobt.gp.config import make_config
 from evobt.learn import learn, resume
 
-SMALL = {"faults": "stoch3", "generations": 300, "seed": 3, "final_episodes": 50}
+SEARCHES = {
+    "paper": {"preset": "paper", "faults": "stoch3", "generations": 300, "seed": 3, "final_episodes": 50},
+    "racing": {
+        "preset": "racing", "faults": "stoch3", "generations": 100, "seed": 3, "final_episodes": 50, "islands": 2,
+        "restart_after": 30, "select_episodes": 100, "confirm_episodes": 100,
+    },
+}
 RUN_FILES = {"config.toml", "meta.json", "log.csv", "best.json", "curve.png", "tree.png", "final.json", "checkpoint"}
 
 
@@ -37,6 +43,7 @@ def comparable(folder: Path) -> dict[str, object]:
     final = json.loads((folder / "final.json").read_text())
     snapshot = json.loads((folder / "checkpoint" / "checkpoint.json").read_text())["body"]
     snapshot.pop("wall_s")
+    snapshot.pop("log_bytes")  # log.csv's wall times vary in width
     return {
         "files": sorted(path.name for path in folder.iterdir()),
         "checkpoints": sorted(path.name for path in (folder / "checkpoint").iterdir()),
@@ -49,49 +56,69 @@ def comparable(folder: Path) -> dict[str, object]:
     }
 
 
+@pytest.fixture(scope="module", params=sorted(SEARCHES))
+def small(request: pytest.FixtureRequest) -> dict[str, object]:
+    """A short run of each search: everything below holds for both."""
+    return SEARCHES[request.param]
+
+
 @pytest.fixture(scope="module")
-def reference_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def reference_run(tmp_path_factory: pytest.TempPathFactory, small: dict[str, object]) -> Path:
     folder = tmp_path_factory.mktemp("runs") / "uninterrupted"
-    learn(make_config(SMALL), folder, quiet=True)
+    learn(make_config(small), folder, quiet=True)
     return folder
 
 
-def test_a_run_folder_holds_every_result_file(reference_run: Path) -> None:
+def small_toml(small: dict[str, object]) -> str:
+    return "".join(f"{key} = {value!r}\n".replace("'", '"') for key, value in small.items())
+
+
+def test_a_run_folder_holds_every_result_file(reference_run: Path, small: dict[str, object]) -> None:
     assert {path.name for path in reference_run.iterdir()} == RUN_FILES
     header = (reference_run / "log.csv").read_text().splitlines()[0]
     assert header == "generation,episodes,best_fitness,mean_fitness,best_length,wall_s"
     rows = log_without_wall(reference_run)[1:]
-    assert [int(row[0]) for row in rows] == list(range(SMALL["generations"]))
+    assert [int(row[0]) for row in rows] == list(range(small["generations"]))
     episodes = [int(row[1]) for row in rows]
-    assert episodes == sorted(episodes) and episodes[0] == 30
+    config = make_config(small)
+    first = config.population if config.search == "paper-gp" else config.islands * config.population * config.race_start
+    assert episodes == sorted(episodes) and episodes[0] == first
     best = json.loads((reference_run / "best.json").read_text())
     assert best["text"] == " ".join(best["tokens"])
-    assert best["fitness"] == pytest.approx(float(rows[-1][2]))
+    if config.search == "paper-gp":
+        assert best["fitness"] == pytest.approx(float(rows[-1][2]))
+    else:
+        low, high = best["fitness_ci95"]
+        assert best["evaluations"] == config.confirm_episodes and low <= best["fitness"] <= high
     final = json.loads((reference_run / "final.json").read_text())
     low, high = final["success_ci95"]
     assert final["episodes"] == 50 and low <= final["success_rate"] <= high
     meta = json.loads((reference_run / "meta.json").read_text())
     assert meta["status"] == "finished" and meta["seed"] == 3
     config = make_config(__import__("tomllib").loads((reference_run / "config.toml").read_text()))
-    assert config == make_config(SMALL)
+    assert config == make_config(small)
 
 
-def test_same_configuration_and_seed_give_the_same_folder(reference_run: Path, tmp_path: Path) -> None:
-    learn(make_config(SMALL), tmp_path / "again", quiet=True)
+def test_same_configuration_and_seed_give_the_same_folder(
+    reference_run: Path, small: dict[str, object], tmp_path: Path
+) -> None:
+    learn(make_config(small), tmp_path / "again", quiet=True)
     assert comparable(tmp_path / "again") == comparable(reference_run)
 
 
-def test_another_seed_gives_another_run(reference_run: Path, tmp_path: Path) -> None:
-    learn(make_config({**SMALL, "seed": 4}), tmp_path / "other", quiet=True)
+def test_another_seed_gives_another_run(reference_run: Path, small: dict[str, object], tmp_path: Path) -> None:
+    learn(make_config({**small, "seed": 4}), tmp_path / "other", quiet=True)
     assert log_without_wall(tmp_path / "other") != log_without_wall(reference_run)
 
 
-def test_sigkill_at_three_random_moments_then_resume_matches(reference_run: Path, tmp_path: Path) -> None:
+def test_sigkill_at_three_random_moments_then_resume_matches(
+    reference_run: Path, small: dict[str, object], tmp_path: Path
+) -> None:
     """The killed runs use the readable engine (slow enough to be caught mid-run); the
     uninterrupted one the default engine: the folders must still be equal."""
     folder = tmp_path / "killed"
     config_file = tmp_path / "small.toml"
-    config_file.write_text('final_episodes = 50\nfaults = "stoch3"\ngenerations = 300\nseed = 3\n')
+    config_file.write_text(small_toml(small))
     start = ["--config", str(config_file), "--out", str(folder)]
     again = ["--resume", str(folder)]
     common = ["--quiet", "--checkpoint-every", "7", "--engine", "reference"]
@@ -110,10 +137,12 @@ def test_sigkill_at_three_random_moments_then_resume_matches(reference_run: Path
     assert comparable(folder) == comparable(reference_run)
 
 
-def test_ctrl_c_writes_a_checkpoint_and_outputs_then_resume_finishes(reference_run: Path, tmp_path: Path) -> None:
+def test_ctrl_c_writes_a_checkpoint_and_outputs_then_resume_finishes(
+    reference_run: Path, small: dict[str, object], tmp_path: Path
+) -> None:
     folder = tmp_path / "interrupted"
     config_file = tmp_path / "small.toml"
-    config_file.write_text('final_episodes = 50\nfaults = "stoch3"\ngenerations = 300\nseed = 3\n')
+    config_file.write_text(small_toml(small))
     process = subprocess.Popen(
         [sys.executable, "-m", "evobt", "learn", "--config", str(config_file), "--out", str(folder), "--quiet",
          "--engine", "reference"],

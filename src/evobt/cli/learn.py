@@ -16,6 +16,7 @@ from evobt.tasks.pickplace.faults import FAULT_LEVELS
 # Flags that map one to one onto configuration keys.
 CONFIG_FLAGS = (
     "task", "scenario", "faults", "pool", "delta", "generations", "population", "episode_budget", "seed", "preset",
+    "target_fitness",
 )
 
 
@@ -30,7 +31,15 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--population", type=whole_number(4, 100_000), help="population size (default 30)")
     parser.add_argument("--episode-budget", type=whole_number(1), help="stop after this many episodes")
     parser.add_argument("--seed", type=whole_number(0, MAX_SEED), help="seed (default 0)")
-    parser.add_argument("--preset", choices=tuple(PRESETS), help="parameter preset (default paper)")
+    parser.add_argument(
+        "--target-fitness", type=float, metavar="X", help="stop at the first generation whose best fitness reaches X"
+    )
+    parser.add_argument(
+        "--preset",
+        choices=tuple(PRESETS),
+        help="search and parameters: racing (default, evobt's search), paper (the paper's GP, Table I), "
+        "authors-code (the paper's GP as in the authors' script)",
+    )
     parser.add_argument("--config", type=Path, help="a TOML configuration (flags override it)")
     parser.add_argument("--out", type=Path, help="run folder (default runs/scenarioS-FAULTS-seedN or runs/TASK-...)")
     parser.add_argument("--resume", type=Path, metavar="DIR", help="continue the run in DIR")
