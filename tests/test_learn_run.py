@@ -24,7 +24,10 @@ SEARCHES = {
         "restart_after": 30, "select_episodes": 100, "confirm_episodes": 100,
     },
 }
-RUN_FILES = {"config.toml", "meta.json", "log.csv", "best.json", "curve.png", "tree.png", "final.json", "checkpoint"}
+RUN_FILES = {
+    "config.toml", "meta.json", "log.csv", "history.tsv", "best.json", "curve.png", "tree.png", "final.json",
+    "checkpoint",
+}
 
 
 def evobt(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
@@ -48,6 +51,7 @@ def comparable(folder: Path) -> dict[str, object]:
         "files": sorted(path.name for path in folder.iterdir()),
         "checkpoints": sorted(path.name for path in (folder / "checkpoint").iterdir()),
         "log": log_without_wall(folder),
+        "history": (folder / "history.tsv").read_text(),
         "best": (folder / "best.json").read_text(),
         "final": final,
         "config": (folder / "config.toml").read_text(),

@@ -38,6 +38,7 @@ class Snapshot:
     journal_bytes: int
     journal_sha256: str
     log_bytes: int
+    history_bytes: int
     wall_s: float
     config: dict[str, Any]
 
@@ -51,6 +52,7 @@ class Snapshot:
             "journal_bytes": self.journal_bytes,
             "journal_sha256": self.journal_sha256,
             "log_bytes": self.log_bytes,
+            "history_bytes": self.history_bytes,
             "wall_s": self.wall_s,
             "config": self.config,
         }
@@ -79,6 +81,7 @@ class Snapshot:
             journal_bytes=int(body["journal_bytes"]),
             journal_sha256=str(body["journal_sha256"]),
             log_bytes=int(body["log_bytes"]),
+            history_bytes=int(body["history_bytes"]),
             wall_s=float(body["wall_s"]),
             config=dict(body["config"]),
         )

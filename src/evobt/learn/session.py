@@ -5,6 +5,7 @@ Run folder layout::
     config.toml      the full effective configuration (reusable with --config)
     meta.json        seed, versions, start and end times, status
     log.csv          one row per generation
+    history.tsv      the best tree each time it changes: generation, episodes, tree
     best.json        the best tree of the last population
     curve.png        best fitness against episodes
     tree.png         a picture of the best tree
@@ -42,6 +43,7 @@ from evobt.learn.progress import Progress
 from evobt.rng import RandomStream, mix64
 
 LOG_HEADER = "generation,episodes,best_fitness,mean_fitness,best_length,wall_s\n"
+HISTORY_HEADER = "generation\tepisodes\ttree\n"
 FINAL_SEED_SALT = 0x5EED_F1A1
 
 
@@ -75,6 +77,7 @@ class RunFolder:
         self.path = path
         self.checkpoints = path / "checkpoint"
         self.log = path / "log.csv"
+        self.history = path / "history.tsv"
         self.meta = path / "meta.json"
         self.config = path / "config.toml"
 
@@ -127,6 +130,8 @@ class LearningSession:
         self._wall_before = 0.0
         self._started = time.monotonic()
         self.log = checkpoint.AppendOnlyFile(folder.log)
+        self.history = checkpoint.AppendOnlyFile(folder.history)
+        self._last_best: tuple[str, ...] = ()
 
     # ----- starting -----
 
@@ -141,6 +146,8 @@ class LearningSession:
             (self.folder.checkpoints / stale).unlink(missing_ok=True)
         atomic_write_text(self.folder.log, LOG_HEADER)
         self.log.size = len(LOG_HEADER)
+        atomic_write_text(self.folder.history, HISTORY_HEADER)
+        self.history.size = len(HISTORY_HEADER)
         state = self.search.start(self._clock)
         self._after_generation(state)
         self._checkpoint(state)
@@ -157,7 +164,15 @@ class LearningSession:
         if len(log_data) != snapshot.log_bytes:
             raise EvobtError(f"{self.folder.log} is shorter than the checkpoint says")
         entries = self.journal.load(snapshot.journal_bytes, snapshot.journal_sha256)
+        try:
+            history_data = self.folder.history.read_bytes()[: snapshot.history_bytes]
+        except OSError as exc:
+            raise EvobtError(f"cannot read {self.folder.history}: {exc.strerror or exc}") from None
+        if len(history_data) != snapshot.history_bytes:
+            raise EvobtError(f"{self.folder.history} is shorter than the checkpoint says")
         self.log.cut_to(snapshot.log_bytes)
+        self.history.cut_to(snapshot.history_bytes)
+        self._last_best = _last_history_tree(history_data.decode())
         self.points = _points_from_log(log_data.decode())
         cache = FitnessCache(self.search.scorer, self.config.reevaluates)
         cache.restore(entries)
@@ -184,6 +199,9 @@ class LearningSession:
         record = state.records[-1]
         state.records.clear()
         self.log.add_lines([_log_line(record)])
+        if state.best_tree != self._last_best:
+            self._last_best = state.best_tree
+            self.history.add_lines([f"{record.generation}\t{record.episodes}\t{' '.join(state.best_tree)}\n"])
         self.points.append(CurvePoint(record.episodes, record.best_fitness))
         self.journal.add(state.cache.journal)
         state.cache.journal.clear()
@@ -193,6 +211,7 @@ class LearningSession:
     def _flush_logs(self) -> None:
         self.journal.flush()
         self.log.flush()
+        self.history.flush()
 
     def _checkpoint(self, state: SearchState) -> None:
         self._flush_logs()
@@ -204,6 +223,7 @@ class LearningSession:
             journal_bytes=self.journal.size,
             journal_sha256=self.journal.digest.hexdigest(),
             log_bytes=self.log.size,
+            history_bytes=self.history.size,
             wall_s=self._clock(),
             config=self.config.to_dict(),
         )
@@ -312,6 +332,11 @@ def _points_from_log(text: str) -> list[CurvePoint]:
         fields = line.split(",")
         points.append(CurvePoint(int(fields[1]), float(fields[2])))
     return points
+
+
+def _last_history_tree(text: str) -> tuple[str, ...]:
+    lines = text.splitlines()[1:]
+    return tuple(lines[-1].split("\t")[2].split()) if lines else ()
 
 
 def default_folder(config: LearnConfig) -> Path:
