@@ -51,7 +51,13 @@ def test_the_curve_is_a_png_with_its_line_inside_the_axes() -> None:
 
 @pytest.mark.parametrize(
     ("episodes", "fitness"),
-    [([30], [-788.0]), ([30, 60], [float("nan"), float("inf")]), ([30, 60, 90], [-5e9, -700.0, -15.0]), ([], [])],
+    [
+        ([30], [-788.0]),
+        ([30, 60], [float("nan"), float("inf")]),
+        ([30, 60, 90], [-5e9, -700.0, -15.0]),
+        ([30, 60, 90], [-1700.0, -1650.0, -1630.0]),  # wholly below the -1000 floor (three cubes)
+        ([], []),
+    ],
 )
 def test_odd_curves_still_draw(episodes: list[int], fitness: list[float]) -> None:
     assert Image.open(io.BytesIO(render_curve(episodes, fitness, "t"))).size == (WIDTH, HEIGHT)

@@ -13,6 +13,7 @@ from pathlib import Path
 from evobt.cli.options import whole_number
 from evobt.errors import EvobtError
 from evobt.experiments import EXPERIMENTS, Experiment, experiment, run_experiment, task_faults_experiment
+from evobt.gp.config import PRESETS
 from evobt.rng import MAX_SEED
 from evobt.tasks.registry import load_task
 
@@ -24,7 +25,13 @@ def register(commands: argparse._SubParsersAction) -> None:
         "--task", default="pickplace", help="pickplace (default); for bricks or package.module:NAME, only 'faults'"
     )
     parser.add_argument("--runs", type=whole_number(1, 1000), default=10, help="runs per condition (default 10)")
-    parser.add_argument("--generations", type=whole_number(1), default=8000, help="generations (default 8000)")
+    parser.add_argument(
+        "--generations", type=whole_number(1), help="generations (default: the preset's, 8000 for the paper's GP)"
+    )
+    parser.add_argument(
+        "--preset", choices=tuple(PRESETS), default="paper",
+        help="search of every run (default paper: the paper's GP); 'search' sets its own",
+    )
     parser.add_argument("--jobs", type=whole_number(1, 1024), default=os.cpu_count() or 1, help="parallel runs")
     parser.add_argument("--executor", choices=("local", "ray"), default="local", help="where runs run")
     parser.add_argument("--ray-address", help="join this Ray cluster (default: start a local instance)")
@@ -55,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
         folder,
         runs=args.runs,
         generations=args.generations,
+        preset=args.preset,
         seed=args.seed,
         jobs=args.jobs,
         executor=args.executor,

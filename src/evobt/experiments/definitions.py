@@ -34,6 +34,45 @@ class Experiment:
     threshold: float | None
     """Fitness a run must reach for 'episodes to threshold' (stated in the report); None: no such column."""
     task: str = "pickplace"
+    compares_searches: bool = False
+    """Its conditions set their own preset (``--preset`` does not apply) and its report compares searches."""
+
+
+@dataclass(frozen=True)
+class Target:
+    """A learning problem with an expert's hand-written tree to match or beat."""
+
+    name: str
+    label: str
+    settings: dict[str, Any]
+    expert: str
+
+
+FIG1 = "f( task_done? s( localise up f( have_block? s( tuck move_pick0 ) ) down pick move_place place ) )"
+FIG1_SAFE = "f( task_done? s( localise up f( have_block? s( tuck move_pick_s ) ) down pick move_place_s place ) )"
+TABLE_SEARCH = (
+    "f( task_done? s( localise f( have_block? s( f( table0_visited? s( up tuck move_pick0 down pick ) ) "
+    "f( table1_visited? s( up tuck move_pick1 down pick ) ) f( table2_visited? s( up tuck move_pick2 down pick ) ) "
+    ") ) up move_place down place ) )"
+)
+THREE_CUBES = TABLE_SEARCH.replace("table0_visited?", "cube0_placed?").replace(
+    "table1_visited?", "cube1_placed?"
+).replace("table2_visited?", "cube2_placed?")
+
+TARGETS: tuple[Target, ...] = (
+    Target("s1-deterministic", "scenario 1, deterministic", {"scenario": 1, "faults": "deterministic"}, FIG1),
+    Target("s1-stoch3", "scenario 1, stoch3", {"scenario": 1, "faults": "stoch3"}, FIG1),
+    Target("s1-stoch4", "scenario 1, stoch4", {"scenario": 1, "faults": "stoch4"}, FIG1),
+    Target(
+        "s1-safety150", "scenario 1, safety, delta 150",
+        {"scenario": 1, "faults": "safety", "delta": 150.0, "pool": "scenario1-safety"}, FIG1_SAFE,
+    ),
+    Target("s2-stoch3", "scenario 2, stoch3", {"scenario": 2, "faults": "stoch3"}, TABLE_SEARCH),
+    Target("s3-deterministic", "scenario 3, deterministic", {"scenario": 3, "faults": "deterministic"}, THREE_CUBES),
+    Target("s3-stoch3", "scenario 3, stoch3", {"scenario": 3, "faults": "stoch3"}, THREE_CUBES),
+)
+"""The seven conditions on which evobt's search is measured against the paper's GP."""
+COMPARED_PRESETS = ("paper", "racing")
 
 
 def run_seed(experiment_seed: int, condition: str, index: int) -> int:
@@ -80,6 +119,17 @@ EXPERIMENTS: dict[str, Experiment] = {
         "Learning tasks of increasing difficulty (stoch3)",
         tuple(Condition(f"scenario{k}", f"scenario {k}", {"scenario": k, "faults": "stoch3"}) for k in (1, 2, 3)),
         threshold=-100.0,
+    ),
+    "search": Experiment(
+        "search",
+        "The paper's GP and the racing search against an expert's trees",
+        tuple(
+            Condition(f"{preset}-{target.name}", f"{target.label}, {preset}", {"preset": preset, **target.settings})
+            for target in TARGETS
+            for preset in COMPARED_PRESETS
+        ),
+        threshold=None,
+        compares_searches=True,
     ),
 }
 

@@ -25,6 +25,7 @@ from evobt.experiments.definitions import Experiment, run_seed
 from evobt.experiments.executors import check_reachable, run_local, run_ray
 from evobt.experiments.report import write_report
 from evobt.experiments.runs import RunOutcome, RunSpec
+from evobt.experiments.search_report import write_search_report
 from evobt.gp.config import make_config
 from evobt.learn.files import atomic_write_text
 from evobt.learn.lock import folder_lock
@@ -41,10 +42,14 @@ class ExperimentResult:
 
 
 def plan(experiment: Experiment, runs: int, base: dict[str, Any], seed: int, folder: Path) -> list[RunSpec]:
+    """Every run's configuration. Runs of an experiment that compares searches take the
+    seeds ``seed + 1 .. seed + runs`` in every condition, so each search meets the same
+    seeds and each run is a plain ``evobt learn --seed N``."""
     specs = []
     for condition in experiment.conditions:
         for index in range(1, runs + 1):
-            config = {**base, **condition.overrides, "seed": run_seed(seed, condition.name, index)}
+            run = seed + index if experiment.compares_searches else run_seed(seed, condition.name, index)
+            config = {**base, **condition.overrides, "seed": run}
             make_config(config)  # refuse a bad configuration before any run starts
             specs.append(RunSpec(condition.name, index, config, str(folder / condition.name / f"run-{index}")))
     return specs
@@ -109,7 +114,8 @@ def run_experiment(
     folder: Path,
     *,
     runs: int = 10,
-    generations: int = 8000,
+    generations: int | None = None,
+    preset: str = "paper",
     seed: int = 0,
     jobs: int = 1,
     executor: str = "local",
@@ -117,17 +123,33 @@ def run_experiment(
     final_episodes: int = 1000,
     quiet: bool = False,
 ) -> ExperimentResult:
-    """Run (or finish) every run of ``experiment`` in ``folder`` and write the report."""
-    asked = {
+    """Run (or finish) every run of ``experiment`` in ``folder`` and write the report.
+
+    Runs use ``preset`` (the paper's GP by default) with its own number of generations
+    unless ``generations`` is given; an experiment that compares searches sets the preset
+    of each condition itself.
+    """
+    if experiment.compares_searches:
+        if preset != "paper":
+            raise EvobtError(f"experiment {experiment.name!r} sets the preset of each condition; give no --preset")
+    elif generations is None:
+        generations = make_config({"preset": preset}).generations
+    asked: dict[str, Any] = {
         "experiment": experiment.name,
         "runs": runs,
         "generations": generations,
         "seed": seed,
         "final_episodes": final_episodes,
     }
+    if preset != "paper":
+        asked["preset"] = preset
     if experiment.task != "pickplace":
         asked["task"] = experiment.task
-    base = {"generations": generations, "final_episodes": final_episodes}
+    base: dict[str, Any] = {"final_episodes": final_episodes}
+    if generations is not None:
+        base["generations"] = generations
+    if not experiment.compares_searches:
+        base["preset"] = preset
     specs = plan(experiment, runs, base, seed, folder)
     if executor not in ("local", "ray"):
         raise EvobtError(f"unknown executor {executor!r}; use local or ray")
@@ -147,5 +169,9 @@ def run_experiment(
             progress.finished(outcome)
         progress.close()
         result.outcomes.sort(key=lambda outcome: (outcome.condition, outcome.index))
-        write_report(experiment, folder, runs, [o for o in result.outcomes if o.ok])
+        finished = [o for o in result.outcomes if o.ok]
+        if experiment.compares_searches:
+            write_search_report(experiment, folder, runs, finished)
+        else:
+            write_report(experiment, folder, runs, finished)
     return result

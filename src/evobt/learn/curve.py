@@ -66,7 +66,8 @@ def render_curve(episodes: Sequence[int], fitness: Sequence[float], title: str) 
     points = [(float(x), float(y)) for x, y in zip(episodes, fitness, strict=True) if math.isfinite(y)]
     x_low, x_high = _limits([x for x, _ in points] or [0.0], 0.05)
     ys = [y for _, y in points] or [0.0]
-    y_low, y_high = max(min(ys), Y_FLOOR) - Y_PAD, max(ys) + Y_PAD
+    floor = Y_FLOOR if max(ys) > Y_FLOOR else min(ys)  # a curve wholly below the floor is drawn whole
+    y_low, y_high = max(min(ys), floor) - Y_PAD, max(ys) + Y_PAD
     width, height = WIDTH - LEFT - RIGHT, HEIGHT - TOP - BOTTOM
 
     def column(x: float) -> float:
