@@ -106,3 +106,42 @@ def test_an_unreachable_or_malformed_ray_address_is_one_line_exit_2(tmp_path: Pa
     assert result.returncode == 2
     assert result.stderr.startswith("error:") and len(result.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "exp").exists()
+
+
+def test_an_experiment_runs_the_paper_gp_unless_given_a_preset(one_job: Path, tmp_path: Path) -> None:
+    config = (one_job / "delta0" / "run-1" / "config.toml").read_text()
+    assert 'search = "paper-gp"' in config and "generations = 25" in config
+    run_experiment(experiment("safety"), tmp_path / "racing", jobs=2, preset="racing", **TINY)
+    config = (tmp_path / "racing" / "delta0" / "run-1" / "config.toml").read_text()
+    assert 'search = "racing"' in config
+    assert '"preset": "racing"' in (tmp_path / "racing" / "experiment.json").read_text()
+
+
+def test_the_search_experiment_compares_both_searches_on_the_same_seeds_and_episodes(tmp_path: Path) -> None:
+    import csv
+
+    folder = tmp_path / "search"
+    result = run_experiment(experiment("search"), folder, jobs=2, runs=1, generations=15, final_episodes=50, quiet=True)
+    assert not result.failures
+    with open(folder / "search.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == 14 and {row["preset"] for row in rows} == {"paper", "racing"}
+    by_target: dict[str, list[dict[str, str]]] = {}
+    for row in rows:
+        by_target.setdefault(row["target"], []).append(row)
+    for pair in by_target.values():
+        paper, racing = sorted(pair, key=lambda row: row["preset"])
+        assert paper["seed"] == racing["seed"] == "1"
+        # the expert tree is scored on each run's own fresh episodes: the same seed gives the same episodes
+        assert paper["expert_success"] == racing["expert_success"]
+        assert paper["expert_fitness"] == racing["expert_fitness"]
+    assert (folder / "search-episodes.png").stat().st_size > 1000 and (folder / "search-time.png").exists()
+    summary = (folder / "summary.md").read_text()
+    assert "matches expert" in summary and "scenario 3, stoch3" in summary
+
+
+def test_the_search_experiment_refuses_a_preset(tmp_path: Path) -> None:
+    from evobt.errors import EvobtError
+
+    with pytest.raises(EvobtError, match="sets the preset of each condition"):
+        run_experiment(experiment("search"), tmp_path / "x", preset="racing", **TINY)

@@ -15,10 +15,11 @@ Why each part:
   gain a small random subtree in one step (:mod:`evobt.gp.grafting`): branches that the
   paper's one-node mutations only reach through steps that do not pay.
 - *Restarts.* An island whose best settled tree (one that has run a quarter of its race,
-  ``race_max / 4`` episodes) has not improved by 1 % for ``restart_after`` generations
-  starts again from random trees: a plateau such as "cube picked but never carried" is
-  left instead of polished. The leading island (the best best) never restarts, so the
-  search's furthest line keeps evolving while the others look elsewhere.
+  ``race_max / 4`` episodes) has not improved by 1 % for ``restart_after`` generations,
+  and holds no better newcomer still running its race, starts again from random trees:
+  a plateau such as "cube picked but never carried" is left instead of polished. The
+  leading island (the best settled best) never restarts, so the search's furthest line
+  keeps evolving while the others look elsewhere.
 - *A hall of fame* keeps the best distinct settled trees of the whole run, restarted
   islands included.
 - *Final selection.* The hall and the best of each island are scored on
@@ -65,7 +66,8 @@ IMPROVEMENT = 0.01
 
 @dataclass
 class Island:
-    """One population, and when its best settled tree last improved."""
+    """One population, its best settled mean so far (``-inf`` before any tree settles),
+    and the generation it last improved."""
 
     trees: list[Tree]
     fitness: list[float]
@@ -76,7 +78,7 @@ class Island:
         return {
             "trees": [list(tree) for tree in self.trees],
             "fitness": self.fitness,
-            "best": self.best,
+            "best": None if self.best == -math.inf else self.best,
             "improved": self.improved,
         }
 
@@ -85,7 +87,7 @@ class Island:
         return cls(
             [tuple(tree) for tree in data["trees"]],
             [float(value) for value in data["fitness"]],
-            float(data["best"]),
+            -math.inf if data["best"] is None else float(data["best"]),
             int(data["improved"]),
         )
 
@@ -97,6 +99,11 @@ class Archipelago:
     islands: list[Island]
     hall: list[Tree]
     restarts: int
+
+
+def _gains(value: float, best: float) -> bool:
+    """Whether ``value`` beats ``best`` by the relative margin that counts as progress."""
+    return value > best + IMPROVEMENT * abs(best) if best != -math.inf else value > best
 
 
 class RacingSearch:
@@ -126,11 +133,11 @@ class RacingSearch:
         """Generation 0: every island from distinct random trees, raced from the start."""
         rng = RandomStream(mix64(self.config.seed ^ RACING_STREAM_SALT))
         cache = FitnessCache(self.scorer, reevaluate=False)
-        islands = [Island(self._random_trees(rng, cache), [], 0.0, 0) for _ in range(self.config.islands)]
+        islands = [Island(self._random_trees(rng, cache), [], -math.inf, 0) for _ in range(self.config.islands)]
         cache.resolve()
         for island in islands:
             island.fitness = cache.fitness_of(island.trees)
-            island.best = max(island.fitness)
+            island.best = self._settled_best(island, cache)
         state = SearchState(0, rng, cache, [], islands[0].trees[0], 0.0, Archipelago(islands, [], 0))
         self._update_hall(state)
         self._record(state, clock())
@@ -167,12 +174,13 @@ class RacingSearch:
         leader = max(range(len(world.islands)), key=lambda index: world.islands[index].best)
         for index, island in enumerate(world.islands):
             settled = self._settled_best(island, cache)
-            if settled is not None and settled > island.best + IMPROVEMENT * abs(island.best):
+            if _gains(settled, island.best):
                 island.best, island.improved = settled, generation
             elif (
                 config.restart_after
                 and index != leader
                 and generation - island.improved >= config.restart_after
+                and not _gains(max(island.fitness), island.best)  # no newcomer still running its race
             ):
                 self._restart(island, rng, cache, generation)
                 world.restarts += 1
@@ -244,17 +252,19 @@ class RacingSearch:
         island.trees = self._random_trees(rng, cache)
         cache.resolve()
         island.fitness = cache.fitness_of(island.trees)
-        island.best = max(island.fitness)
+        island.best = self._settled_best(island, cache)
         island.improved = generation
 
-    def _settled_best(self, island: Island, cache: FitnessCache) -> float | None:
-        """The best mean among settled members (a quarter of the race run), if any."""
-        settled = [
-            value
-            for tree, value in zip(island.trees, island.fitness, strict=True)
-            if cache.counts[tree] >= self.settled_count
-        ]
-        return max(settled) if settled else None
+    def _settled_best(self, island: Island, cache: FitnessCache) -> float:
+        """The best mean among settled members (a quarter of the race run), ``-inf`` if none."""
+        return max(
+            (
+                value
+                for tree, value in zip(island.trees, island.fitness, strict=True)
+                if cache.counts[tree] >= self.settled_count
+            ),
+            default=-math.inf,
+        )
 
     def _update_hall(self, state: SearchState) -> None:
         """Keep the best distinct settled trees seen so far (by their current mean)."""
