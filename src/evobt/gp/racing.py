@@ -5,8 +5,10 @@ Why each part:
 
 - *Races.* Where actions fail, one episode says little about a tree. A new tree is scored
   on ``race_start`` episodes; every generation it survives earns it ``race_step`` more,
-  up to ``race_max``. Lucky trees therefore fall back as their episodes grow, while the
-  trees that stay on top have long, reliable records. The ``n``-th episode of every tree
+  up to ``race_max``. Parents and survivors are chosen by the mean less one standard
+  error (the spread pooled over the population), so a newcomer must beat a tree with a
+  long record by more than its luck explains; lucky trees fall back as their episodes
+  grow, while the trees that stay on top have long, reliable records. The ``n``-th episode of every tree
   is the same episode (common random numbers), so trees are compared on the same luck.
 - *Islands.* ``islands`` populations evolve apart (the paper's offspring rules and
   selection on each); every ``migrate_every`` generations each island sends its best
@@ -66,8 +68,8 @@ IMPROVEMENT = 0.01
 
 @dataclass
 class Island:
-    """One population, its best settled mean so far (``-inf`` before any tree settles),
-    and the generation it last improved."""
+    """One population with its selection scores (:meth:`RacingSearch._scores`), its best
+    settled mean so far (``-inf`` before any tree settles), and when that last improved."""
 
     trees: list[Tree]
     fitness: list[float]
@@ -136,7 +138,7 @@ class RacingSearch:
         islands = [Island(self._random_trees(rng, cache), [], -math.inf, 0) for _ in range(self.config.islands)]
         cache.resolve()
         for island in islands:
-            island.fitness = cache.fitness_of(island.trees)
+            island.fitness = self._scores(island.trees, cache)
             island.best = self._settled_best(island, cache)
         state = SearchState(0, rng, cache, [], islands[0].trees[0], 0.0, Archipelago(islands, [], 0))
         self._update_hall(state)
@@ -154,7 +156,7 @@ class RacingSearch:
                     cache.request_up_to((tree,), min(self.max_count, cache.counts[tree] + self.step_count))
             cache.resolve()
             for island in world.islands:
-                island.fitness = cache.fitness_of(island.trees)
+                island.fitness = self._scores(island.trees, cache)
         broods = []
         for island in world.islands:
             crossover_children, mutation_children = self.variation.offspring(
@@ -166,7 +168,7 @@ class RacingSearch:
             broods.append(brood)
         cache.resolve()
         for island, brood in zip(world.islands, broods, strict=True):
-            self._select(island, brood, cache.fitness_of(brood), rng)
+            self._select(island, brood, self._scores(brood, cache), rng)
         state.generation += 1
         generation = state.generation
         if config.migrate_every and len(world.islands) > 1 and generation % config.migrate_every == 0:
@@ -251,20 +253,34 @@ class RacingSearch:
     def _restart(self, island: Island, rng: RandomStream, cache: FitnessCache, generation: int) -> None:
         island.trees = self._random_trees(rng, cache)
         cache.resolve()
-        island.fitness = cache.fitness_of(island.trees)
+        island.fitness = self._scores(island.trees, cache)
         island.best = self._settled_best(island, cache)
         island.improved = generation
 
     def _settled_best(self, island: Island, cache: FitnessCache) -> float:
         """The best mean among settled members (a quarter of the race run), ``-inf`` if none."""
         return max(
-            (
-                value
-                for tree, value in zip(island.trees, island.fitness, strict=True)
-                if cache.counts[tree] >= self.settled_count
-            ),
+            (cache.fitness(tree) for tree in island.trees if cache.counts[tree] >= self.settled_count),
             default=-math.inf,
         )
+
+    def _scores(self, trees: list[Tree], cache: FitnessCache) -> list[float]:
+        """Selection scores: each mean less one standard error, the spread pooled over ``trees``.
+
+        A tree's own spread says little after a few episodes (five completed episodes
+        look certain), so the pooled one is used: a newcomer must beat a settled tree by
+        more than its luck could explain, and every tree gains as its race goes on.
+        """
+        means = cache.fitness_of(trees)
+        if not self.step_count:
+            return means
+        variances = []
+        for tree, mean in zip(trees, means, strict=True):
+            count = cache.counts[tree]
+            if count >= 2:
+                variances.append(max(0.0, (cache.squares[tree] - count * mean * mean) / (count - 1)))
+        spread = math.sqrt(statistics.fmean(variances)) if variances else 0.0
+        return [mean - spread / math.sqrt(cache.counts[tree]) for tree, mean in zip(trees, means, strict=True)]
 
     def _update_hall(self, state: SearchState) -> None:
         """Keep the best distinct settled trees seen so far (by their current mean)."""
@@ -288,7 +304,7 @@ class RacingSearch:
             members = [tree for island in world.islands for tree in island.trees]
             best = members[elites(cache.fitness_of(members), 1)[0]]
         state.best_tree, state.best_fitness = best, cache.fitness(best)
-        everyone = [value for island in world.islands for value in island.fitness]
+        everyone = cache.fitness_of([tree for island in world.islands for tree in island.trees])
         state.records.append(
             GenerationRecord(
                 state.generation, cache.episodes, state.best_fitness, statistics.fmean(everyone),
