@@ -67,7 +67,12 @@ def run(args: argparse.Namespace) -> int:
             config, args.out, engine=args.engine, quiet=args.quiet, checkpoint_generations=args.checkpoint_every
         )
     if not args.quiet:
-        print(f"best fitness {result.best_fitness:.3f}: {result.best_text}")
+        if result.interval is None:
+            print(f"best fitness {result.best_fitness:.3f}: {result.best_text}")
+        else:
+            low, high = result.interval
+            estimate = f"{result.best_fitness:.3f} [{low:.3f}, {high:.3f}] on unseen episodes"
+            print(f"best fitness {estimate}: {result.best_text}")
         print(f"run folder: {result.folder}")
     sys.stdout.flush()
     return 0

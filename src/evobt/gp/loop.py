@@ -9,6 +9,7 @@ population. The loop knows trees and numbers only, never what a robot is.
 from __future__ import annotations
 
 import statistics
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -116,7 +117,7 @@ class Evolution:
             )
         )
 
-    def conclude(self, state: SearchState) -> Conclusion:
+    def conclude(self, state: SearchState, report: Callable[[str], None] | None = None) -> Conclusion:
         """The best of the last population, with its running mean (the paper's report)."""
         return Conclusion(state.best_tree, state.best_fitness, state.cache.evaluations(state.best_tree))
 

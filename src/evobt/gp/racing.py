@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import math
 import statistics
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -332,10 +333,12 @@ class RacingSearch:
             (list(fitness[k : k + count]), list(completed[k : k + count])) for k in range(0, len(trees) * count, count)
         ]
 
-    def conclude(self, state: SearchState) -> Conclusion:
+    def conclude(self, state: SearchState, report: Callable[[str], None] | None = None) -> Conclusion:
         config = self.config
         count = config.select_episodes
         candidates = self.candidates(state)
+        tell = report or (lambda text: None)
+        tell(f"selecting: {len(candidates)} candidates on {count} unseen episodes")
         means = [math.fsum(values) / count for values, _ in self._score_on(candidates, SELECT_BASE, count)]
         spent = len(candidates) * count
         (winner,) = elites(means, 1)
@@ -343,6 +346,7 @@ class RacingSearch:
         selected_length = tree_length(tree)
         if config.simplify:
             checker = self.operators.checker
+            tell(f"simplifying the chosen tree ({tree_length(tree)} nodes)")
             while True:
                 shorter = [option for option in removals(tree) if checker.is_valid(option)]
                 if not shorter:
@@ -356,6 +360,7 @@ class RacingSearch:
                     break
                 tree, mean = shorter[best], option_means[best]
         confirm = config.confirm_episodes
+        tell(f"confirming the chosen tree ({tree_length(tree)} nodes) on {confirm} further unseen episodes")
         [(values, completed)] = self._score_on([tree], CONFIRM_BASE, confirm)
         spent += confirm
         fitness = math.fsum(values) / confirm
@@ -385,7 +390,7 @@ class RacingSearch:
         low, high = state.cache.interval(state.best_tree)
         count = state.cache.counts[state.best_tree]
         return (
-            f"{len(world.islands)} islands, {world.restarts} restarts  best {state.best_fitness:.2f} "
+            f"evolving {len(world.islands)} islands ({world.restarts} restarts)  best {state.best_fitness:.2f} "
             f"[{low:.2f}, {high:.2f}] on {count} ep"
         )
 

@@ -85,8 +85,9 @@ class Search(Protocol):
     def finished(self, state: SearchState) -> bool:
         ...
 
-    def conclude(self, state: SearchState) -> Conclusion:
-        """The tree the run reports (may score more episodes; never changes ``state``)."""
+    def conclude(self, state: SearchState, report: Callable[[str], None] | None = None) -> Conclusion:
+        """The tree the run reports (may score more episodes; never changes ``state``);
+        ``report`` hears a few words at each stage."""
         ...
 
     def describe(self, state: SearchState) -> str:

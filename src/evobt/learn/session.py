@@ -232,7 +232,9 @@ class LearningSession:
     def run(self, state: SearchState) -> RunResult:
         """Evolve to the end, then conclude. Ctrl-C is honoured between generations, so
         the checkpoint it leaves is always that of a whole generation."""
-        progress = Progress(self.config.generations, enabled=not self.quiet)
+        progress = Progress(
+            self.config.generations, enabled=not self.quiet, episode_budget=self.config.episode_budget
+        )
         last_checkpoint = time.monotonic()
         with _DeferredInterrupt() as interrupt:
             while not self.search.finished(state):
@@ -252,10 +254,11 @@ class LearningSession:
                     meta.update(status="interrupted", interrupted=_now())
                     self.folder.write_meta(meta)
                     raise KeyboardInterrupt
-            progress.update(state.generation, state.cache.episodes, "choosing the tree to report", force=True)
+            progress.update(state.generation, state.cache.episodes, self.search.describe(state), force=True)
             progress.close()
             self._checkpoint(state)
-            conclusion = self.search.conclude(state)
+            conclusion = self.search.conclude(state, progress.stage)
+            progress.close()
         (self.folder.checkpoints / checkpoint.PREVIOUS).unlink(missing_ok=True)
         self._write_outputs(state, final=True, conclusion=conclusion)
         meta = self.folder.read_meta()
