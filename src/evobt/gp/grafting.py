@@ -27,12 +27,11 @@ def _other(kind: str) -> str:
 
 
 def _subtree(ops: Operators, root_kind: str) -> Tree:
-    """A random valid subtree of 3 to MAX_GRAFT nodes whose root is ``root_kind``."""
-    length = 3 + ops.rng.below(MAX_GRAFT - 2)
-    tree = ops.random_tree(length)
-    if tree[0] != root_kind:
-        tree = tuple(_other(token) if token in CONTROL_TOKENS else token for token in tree)
-    return tree
+    """A random subtree of 3 to MAX_GRAFT nodes: ``root_kind`` over leaves, the last an action
+    (a condition may not end a control node); the caller's checker rejects the rare
+    repeated condition."""
+    leaves = [ops.random_leaf() for _ in range(1 + ops.rng.below(MAX_GRAFT - 2))]
+    return (root_kind, *leaves, ops.rng.choice(ops.actions), UP)
 
 
 def graft(ops: Operators, tree: Tree) -> Tree | None:
