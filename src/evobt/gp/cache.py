@@ -35,6 +35,7 @@ class FitnessCache:
         self.episodes = 0
         self.journal: list[tuple[Tree, int, float]] = []
         self._pending: list[tuple[Tree, int]] = []
+        self._ranges: list[tuple[Tree, int, int]] = []
         fast = compiled_module(compiled)
         self._compiled_requests = None if fast is None else fast.request_all
 
@@ -68,10 +69,11 @@ class FitnessCache:
 
         Its missing evaluations are episodes ``count .. evaluations - 1``, so two genomes
         brought to the same count have met the same episodes (common random numbers).
+        They are kept as one range per genome, and scored after the single requests.
         """
         counts = self.counts
         sums = self.sums
-        pending = self._pending
+        ranges = self._ranges
         for genome in genomes:
             count = counts.get(genome, 0)
             if count >= evaluations:
@@ -79,23 +81,38 @@ class FitnessCache:
             counts[genome] = evaluations
             if not count:
                 sums.setdefault(genome, 0.0)
-            pending.extend((genome, episode) for episode in range(count, evaluations))
+            ranges.append((genome, count, evaluations))
 
     def resolve(self) -> None:
-        """Score every pending evaluation in one batch."""
-        if not self._pending:
+        """Score every pending evaluation in one batch (a genome's episodes in a row)."""
+        if not self._pending and not self._ranges:
             return
         genomes = [genome for genome, _ in self._pending]
         indices = [episode for _, episode in self._pending]
+        for genome, start, stop in self._ranges:
+            genomes.extend([genome] * (stop - start))
+            indices.extend(range(start, stop))
         fitness, _completed = self.scorer(genomes, indices)
         sums = self.sums
         squares = self.squares
-        for genome, value in zip(genomes, fitness, strict=True):
+        single = len(self._pending)
+        for genome, value in zip(genomes[:single], fitness[:single], strict=True):
             sums[genome] += value
             squares[genome] = squares.get(genome, 0.0) + value * value
+        position = single
+        for genome, start, stop in self._ranges:
+            total = sums[genome]
+            square = squares.get(genome, 0.0)
+            for value in fitness[position : position + stop - start]:  # in order, as one by one
+                total += value
+                square += value * value
+            sums[genome] = total
+            squares[genome] = square
+            position += stop - start
         self.journal.extend(zip(genomes, indices, fitness, strict=True))
         self.episodes += len(genomes)
         self._pending.clear()
+        self._ranges.clear()
 
     def fitness(self, genome: Tree) -> float:
         return self.sums[genome] / self.counts[genome]
