@@ -115,6 +115,8 @@ def test_an_experiment_runs_the_paper_gp_unless_given_a_preset(one_job: Path, tm
     config = (tmp_path / "racing" / "delta0" / "run-1" / "config.toml").read_text()
     assert 'search = "racing"' in config
     assert '"preset": "racing"' in (tmp_path / "racing" / "experiment.json").read_text()
+    run_experiment(experiment("safety"), tmp_path / "racing1", jobs=1, preset="racing", **TINY)
+    assert results(tmp_path / "racing1") == results(tmp_path / "racing")
 
 
 def test_the_search_experiment_compares_both_searches_on_the_same_seeds_and_episodes(tmp_path: Path) -> None:
