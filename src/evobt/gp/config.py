@@ -24,7 +24,7 @@ from evobt.tasks.registry import load_task
 
 PRESETS: dict[str, dict[str, Any]] = {
     "racing": {
-        "search": "racing", "generations": 10000, "episode_budget": 7_000_000, "migrate_every": 0,
+        "search": "racing", "generations": 8000, "episode_budget": 7_000_000, "migrate_every": 0,
         "race_start": 5, "race_step": 5, "race_max": 200, "restart_after": 150,
     },
     "paper": {"search": "paper-gp"},
