@@ -9,6 +9,7 @@ population. The loop knows trees and numbers only, never what a robot is.
 from __future__ import annotations
 
 import statistics
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -126,6 +127,14 @@ class Evolution:
     def save(self, state: SearchState) -> dict[str, Any]:
         members: Population = state.extra
         return {"population": [list(tree) for tree in members.trees], "fitness": members.fitness}
+
+    def live_trees(self, state: SearchState) -> list[Tree]:
+        members: Population = state.extra
+        return list(members.trees)
+
+    def may_return(self, genomes: Iterable[Tree]) -> list[Tree]:
+        """None of them with ``fresh_offspring`` (offspring are never genomes scored before), else all."""
+        return [] if self.refuses_scored else list(genomes)
 
     def load(self, data: dict[str, Any], generation: int, rng: RandomStream, cache: FitnessCache) -> SearchState:
         members = Population([tuple(tree) for tree in data["population"]], [float(v) for v in data["fitness"]])

@@ -38,10 +38,11 @@ from __future__ import annotations
 
 import math
 import statistics
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
-from evobt.genome.tokens import Tree, tree_length
+from evobt.genome.tokens import UP, Tree, tree_length
 from evobt.gp.cache import BatchScorer, FitnessCache
 from evobt.gp.config import LearnConfig
 from evobt.gp.grafting import graft
@@ -372,6 +373,16 @@ class RacingSearch:
             "hall": [list(tree) for tree in world.hall],
             "restarts": world.restarts,
         }
+
+    def live_trees(self, state: SearchState) -> list[Tree]:
+        world: Archipelago = state.extra
+        return [tree for island in world.islands for tree in island.trees] + world.hall
+
+    def may_return(self, genomes: Iterable[Tree]) -> list[Tree]:
+        """Trees of the initial length: offspring and grafts are never genomes scored before,
+        but a restart that draws no new random tree in ``MAX_ATTEMPTS`` keeps its last draw."""
+        length = self.config.initial_length
+        return [tree for tree in genomes if len(tree) - tree.count(UP) == length]
 
     def load(self, data: dict[str, Any], generation: int, rng: RandomStream, cache: FitnessCache) -> SearchState:
         world = Archipelago(

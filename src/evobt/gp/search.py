@@ -4,13 +4,15 @@ A search evolves trees with one batch scorer and knows trees and numbers only. R
 folders (:mod:`evobt.learn`), experiments and benchmarks drive any search through this
 interface: :meth:`Search.start`, then :meth:`Search.step` until :meth:`Search.finished`,
 then :meth:`Search.conclude` for the tree the run reports. A search's state goes into a
-checkpoint through :meth:`Search.save` and comes back through :meth:`Search.load`.
+checkpoint through :meth:`Search.save` and comes back through :meth:`Search.load`; the
+fitness cache is saved apart, whole only for the genomes :meth:`Search.live_trees` names
+and those :meth:`Search.may_return` lets come back.
 :func:`evobt.gp.searches.make_search` picks a search by the name in the configuration.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -99,6 +101,15 @@ class Search(Protocol):
 
     def load(self, data: dict[str, Any], generation: int, rng: RandomStream, cache: FitnessCache) -> SearchState:
         """The state :meth:`save` described, around a restored cache and stream."""
+        ...
+
+    def live_trees(self, state: SearchState) -> list[Tree]:
+        """The genomes whose cache entries the search may still read (those it holds)."""
+        ...
+
+    def may_return(self, genomes: Iterable[Tree]) -> list[Tree]:
+        """Those of ``genomes`` that may be scored or read again once they have left the
+        search. Of any other genome that has left, only that it was scored matters."""
         ...
 
 
