@@ -72,12 +72,15 @@ def test_fitness_is_the_mean_of_all_evaluations() -> None:
     assert cache.fitness(A) == (400.0 + 401.0) / 2
 
 
-def test_restore_rebuilds_the_same_cache_from_its_journal() -> None:
+def test_restored_entries_and_scored_genomes_give_the_same_cache() -> None:
     cache = FitnessCache(RecordingScorer(), reevaluate=True)
     rng = RandomStream(3)
     for genome in (A, B, A, A, B):
         cache.request(genome, rng)
         cache.resolve()
+    assert cache.touched == {A, B}
     copy = FitnessCache(RecordingScorer(), reevaluate=True)
-    copy.restore(cache.journal)
-    assert copy.sums == cache.sums and copy.counts == cache.counts and copy.episodes == cache.episodes
+    copy.restore_scored([A, B, ("tuck",)])
+    copy.restore_entries([(A, *cache.entry(A)), (B, 1, 0.0, 0.0), (B, *cache.entry(B))])
+    assert (copy.counts, copy.sums, copy.squares) == ({**cache.counts, ("tuck",): 1}, cache.sums, cache.squares)
+    assert copy.fitness(A) == cache.fitness(A) and copy.interval(B) == cache.interval(B)

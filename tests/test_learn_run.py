@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import os
 import random
@@ -15,7 +16,9 @@ from pathlib import Path
 import pytest
 
 from evobt.gp.config import make_config
+from evobt.gp.search import SearchState
 from evobt.learn import learn, resume
+from evobt.learn.session import LearningSession, RunFolder
 
 SMALL = {"faults": "stoch3", "generations": 300, "seed": 3, "final_episodes": 50}
 RUN_FILES = {"config.toml", "meta.json", "log.csv", "best.json", "curve.png", "tree.png", "final.json", "checkpoint"}
@@ -37,6 +40,7 @@ def comparable(folder: Path) -> dict[str, object]:
     final = json.loads((folder / "final.json").read_text())
     snapshot = json.loads((folder / "checkpoint" / "checkpoint.json").read_text())["body"]
     snapshot.pop("wall_s")
+    snapshot.pop("log_bytes")  # the length of log.csv, whose wall_s column varies in width
     return {
         "files": sorted(path.name for path in folder.iterdir()),
         "checkpoints": sorted(path.name for path in (folder / "checkpoint").iterdir()),
@@ -44,9 +48,25 @@ def comparable(folder: Path) -> dict[str, object]:
         "best": (folder / "best.json").read_text(),
         "final": final,
         "config": (folder / "config.toml").read_text(),
-        "journal": (folder / "checkpoint" / "journal.tsv").read_bytes(),
         "snapshot": snapshot,
     }
+
+
+class Stop(Exception):
+    """Ends a run between checkpoints, as a kill would: nothing after the last one is kept."""
+
+
+def stopped_run(values: dict[str, object], folder: Path, generation: int, every: int = 10) -> None:
+    """Start a run in ``folder`` and stop it at ``generation``, checkpoints every ``every`` generations."""
+
+    def stop(state: SearchState) -> None:
+        if state.generation == generation:
+            raise Stop
+
+    session = LearningSession(make_config(values), RunFolder(folder), quiet=True, checkpoint_generations=every,
+                              on_generation=stop)
+    with pytest.raises(Stop):
+        session.run(session.start_new())
 
 
 @pytest.fixture(scope="module")
@@ -174,6 +194,80 @@ def test_resume_with_every_checkpoint_corrupt_leaves_the_folder_untouched(tmp_pa
     assert result.returncode == 2
     assert "no usable checkpoint" in result.stderr and len(result.stderr.strip().splitlines()) == 1
     assert {p: p.read_bytes() for p in folder.rglob("*") if p.is_file()} == before
+
+
+QUICK = {"generations": 150, "seed": 1, "final_episodes": 20}
+CACHE_CASES = {
+    # keys only: the paper's GP never scores a genome again once it has left
+    "paper": {**QUICK, "preset": "paper", "faults": "stoch3"},
+    # whole entries of every genome: offspring may be genomes scored before
+    "paper-revisiting": {**QUICK, "preset": "paper", "faults": "stoch3", "fresh_offspring": False},
+    # whole entries of trees of the initial length: restarts that find no new random tree reuse old ones
+    "racing-restarts": {**QUICK, "faults": "stoch3", "initial_length": 2, "restart_after": 10,
+                        "select_episodes": 50, "confirm_episodes": 50},
+}
+
+
+@pytest.mark.parametrize("values", CACHE_CASES.values(), ids=CACHE_CASES.keys())
+def test_a_run_stopped_between_checkpoints_resumes_exactly(tmp_path: Path, values: dict[str, object]) -> None:
+    learn(make_config(values), tmp_path / "whole", quiet=True)
+    stopped_run(values, tmp_path / "stopped", 95, every=7)
+    assert (tmp_path / "stopped" / "checkpoint" / "genomes.bin").exists()
+    resume(tmp_path / "stopped", quiet=True)
+    assert comparable(tmp_path / "stopped") == comparable(tmp_path / "whole")
+    assert comparable(tmp_path / "whole")["checkpoints"] == ["checkpoint.json"]
+
+
+def folder_bytes(folder: Path) -> int:
+    return sum(path.stat().st_size for path in folder.rglob("*") if path.is_file())
+
+
+def test_run_folders_stay_small(tmp_path: Path) -> None:
+    """The goal: at most 5 MB for an 8000-generation run folder. The genome file grows with
+    the generations, so a quarter of the run must take under a quarter of that, with
+    authors-code stoch3 (the most genomes a generation of the paper's GP scores); a
+    finished folder keeps its last snapshot only."""
+    values = {"preset": "authors-code", "faults": "stoch3", "generations": 2000, "seed": 1, "final_episodes": 20}
+    folder = tmp_path / "run"
+    stopped_run(values, folder, 1999, every=100)
+    assert folder_bytes(folder) < 5_000_000 / 4
+    resume(folder, quiet=True)
+    assert [path.name for path in (folder / "checkpoint").iterdir()] == ["checkpoint.json"]
+    assert (folder / "checkpoint" / "checkpoint.json").stat().st_size < 50_000
+
+
+def test_a_damaged_newest_block_of_the_genome_file_falls_back_to_the_previous_checkpoint(
+    reference_run: Path, tmp_path: Path
+) -> None:
+    folder = tmp_path / "run"
+    stopped_run(SMALL, folder, 250, every=100)
+    genomes = folder / "checkpoint" / "genomes.bin"
+    data = bytearray(genomes.read_bytes())
+    data[-1] ^= 0x01  # the block of the newest checkpoint (generation 200)
+    genomes.write_bytes(bytes(data))
+    result = evobt("learn", "--resume", str(folder))
+    assert result.returncode == 0, result.stderr
+    assert "from checkpoint/checkpoint.prev.json at generation 100" in result.stderr
+    assert comparable(folder) == comparable(reference_run)
+
+
+def test_a_folder_of_an_older_checkpoint_format_is_one_line_exit_2(tmp_path: Path) -> None:
+    """A folder of evobt-checkpoint-2 (the fitness journal, journal.tsv) cannot be resumed."""
+    folder = tmp_path / "run"
+    stopped_run({**QUICK, "preset": "paper"}, folder, 50)
+    checkpoints = folder / "checkpoint"
+    body = json.loads((checkpoints / "checkpoint.json").read_text())["body"]
+    for key in ("live", "tokens", "genomes"):
+        body.pop(key)
+    (checkpoints / "journal.tsv").write_text("0\t-786.0\tlocalise\n")
+    body.update(format="evobt-checkpoint-2", journal_bytes=18, journal_sha256="0" * 64)
+    checksum = hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
+    (checkpoints / "checkpoint.json").write_text(json.dumps({"sha256": checksum, "body": body}, sort_keys=True))
+    (checkpoints / "genomes.bin").unlink()
+    result = evobt("learn", "--resume", str(folder))
+    assert result.returncode == 2
+    assert result.stderr.startswith("error:") and len(result.stderr.strip().splitlines()) == 1
+    assert "another evobt version" in result.stderr and "evobt-checkpoint-2" in result.stderr
 
 
 @pytest.mark.parametrize(

@@ -20,6 +20,8 @@ from hypothesis import strategies as st
 from evobt.cli import main
 from evobt.errors import EvobtError
 from evobt.gp.config import make_config
+from evobt.gp.search import SearchState
+from evobt.learn.session import LearningSession, RunFolder
 from evobt.tasks.pickplace.behaviors import VOCABULARY
 
 TOKENS = [*VOCABULARY.leaves, "s(", "f(", ")", "x?", "", "[", "]", '"', "{"]
@@ -81,18 +83,25 @@ def test_random_configurations_are_accepted_or_refused_in_words(values: dict) ->
         assert str(exc) and "\n" not in str(exc)
 
 
-def test_a_damaged_checkpoint_journal_is_detected(tmp_path: Path) -> None:
+def test_a_damaged_genome_file_is_detected(tmp_path: Path) -> None:
+    """A bit changed in the first block of genomes.bin: no snapshot matches it any more."""
     folder = tmp_path / "run"
-    assert run_cli("learn", "--faults", "deterministic", "--generations", "30", "--out", str(folder), "--quiet")[0] == 0
-    meta = json.loads((folder / "meta.json").read_text())
-    meta["status"] = "interrupted"
-    (folder / "meta.json").write_text(json.dumps(meta))
-    journal = folder / "checkpoint" / "journal.tsv"
-    data = bytearray(journal.read_bytes())
+    config = make_config({"faults": "deterministic", "generations": 30})
+
+    def stop(state: SearchState) -> None:
+        if state.generation == 25:
+            raise KeyboardInterrupt
+
+    session = LearningSession(config, RunFolder(folder), quiet=True, checkpoint_generations=10, on_generation=stop)
+    with pytest.raises(KeyboardInterrupt):
+        session.run(session.start_new())
+    genomes = folder / "checkpoint" / "genomes.bin"
+    data = bytearray(genomes.read_bytes())
     data[10] ^= 0x01
-    journal.write_bytes(bytes(data))
+    genomes.write_bytes(bytes(data))
     code, stderr = run_cli("learn", "--resume", str(folder))
-    assert code == 2 and "does not match the fitness journal" in stderr
+    assert code == 2 and "no usable checkpoint" in stderr
+    assert "checkpoint.json does not match genomes.bin; checkpoint.prev.json does not match genomes.bin" in stderr
 
 
 def _limited_file_size(limit: int):

@@ -8,6 +8,11 @@ n of the run's seed, so it is the same whatever else was evaluated.
 Requests are collected first and scored together in one batch (see :meth:`request` and
 :meth:`resolve`), which keeps the compiled evaluator busy and the results identical to
 scoring them one by one.
+
+A checkpoint saves the whole entries (count, sum, sum of squares) of the genomes a
+search still holds and, for the others, often only that they were scored (see
+:mod:`evobt.learn.checkpoint`); :meth:`restore_scored` and :meth:`restore_entries` put
+them back.
 """
 
 from __future__ import annotations
@@ -33,7 +38,8 @@ class FitnessCache:
         self.squares: dict[Tree, float] = {}
         self.counts: dict[Tree, int] = {}
         self.episodes = 0
-        self.journal: list[tuple[Tree, int, float]] = []
+        self.touched: set[Tree] = set()
+        """Genomes evaluated since a run folder last recorded them (it clears the set)."""
         self._pending: list[tuple[Tree, int]] = []
         fast = compiled_module(compiled)
         self._compiled_requests = None if fast is None else fast.request_all
@@ -93,7 +99,7 @@ class FitnessCache:
         for genome, value in zip(genomes, fitness, strict=True):
             sums[genome] += value
             squares[genome] = squares.get(genome, 0.0) + value * value
-        self.journal.extend(zip(genomes, indices, fitness, strict=True))
+        self.touched.update(genomes)
         self.episodes += len(genomes)
         self._pending.clear()
 
@@ -119,11 +125,23 @@ class FitnessCache:
         half = Z95 * math.sqrt(variance / count)
         return (mean - half, mean + half)
 
-    def restore(self, entries: Sequence[tuple[Tree, int, float]]) -> None:
-        """Rebuild from a journal of (genome, episode, fitness), in order."""
-        for genome, episode, value in entries:
-            self.counts[genome] = max(self.counts.get(genome, 0), episode + 1)
-            self.sums[genome] = self.sums.get(genome, 0.0) + value
-            self.squares[genome] = self.squares.get(genome, 0.0) + value * value
-            self.journal.append((genome, episode, value))
-        self.episodes += len(entries)
+    def entry(self, genome: Tree) -> tuple[int, float, float]:
+        """(evaluations, sum, sum of squares) of a scored genome, as a checkpoint saves it."""
+        return self.counts[genome], self.sums[genome], self.squares[genome]
+
+    def restore_entries(self, entries: Iterable[tuple[Tree, int, float, float]]) -> None:
+        """Put back entries as :meth:`entry` gave them (a later entry of a genome replaces an earlier one)."""
+        counts, sums, squares = self.counts, self.sums, self.squares
+        for genome, count, total, square in entries:
+            counts[genome] = count
+            sums[genome] = total
+            squares[genome] = square
+
+    def restore_scored(self, genomes: Iterable[Tree]) -> None:
+        """Mark genomes as scored when only that matters: a search that never scores a genome
+        again once it has left refuses them as offspring and reads nothing else of them.
+
+        Their count is set to 1 and they get no sums, so any other use fails loudly;
+        restore the entries of the genomes still in the search afterwards.
+        """
+        self.counts.update(dict.fromkeys(genomes, 1))

@@ -9,7 +9,7 @@ Run folder layout::
     curve.png        best fitness against episodes
     tree.png         a picture of the best tree
     final.json       the best tree re-scored on fresh episodes, with a 95 % interval
-    checkpoint/      snapshot(s) and the fitness journal, for --resume
+    checkpoint/      snapshot(s) and, while the run is unfinished, genomes.bin, for --resume
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ import tomli_w
 from evobt import __version__
 from evobt.errors import EvobtError
 from evobt.evaluate.scoring import make_task_scorer
+from evobt.genome.tokens import FALLBACK, SEQUENCE, UP
 from evobt.gp.cache import FitnessCache
 from evobt.gp.config import LearnConfig, load_config_file, make_config
 from evobt.gp.search import Conclusion, GenerationRecord, SearchState, stop_reason
@@ -122,7 +123,8 @@ class LearningSession:
         vocabulary = self.task.pools[config.pool].vocabulary
         scorer = make_task_scorer(self.task, config.faults, config.seed, engine)
         self.search = make_search(config, vocabulary.conditions, vocabulary.actions, scorer)
-        self.journal = checkpoint.Journal(folder.checkpoints / checkpoint.JOURNAL)
+        self.tokens = [SEQUENCE, FALLBACK, UP, *vocabulary.conditions, *vocabulary.actions]
+        self.genomes = checkpoint.GenomeFile(folder.checkpoints / checkpoint.GENOMES, self.tokens)
         self.points: list[CurvePoint] = []
         self._wall_before = 0.0
         self._started = time.monotonic()
@@ -137,7 +139,7 @@ class LearningSession:
         self.folder.create()
         atomic_write_text(self.folder.config, tomli_w.dumps(self.config.to_dict()))
         self.folder.write_meta(self._meta("running"))
-        for stale in (checkpoint.JOURNAL, checkpoint.CURRENT, checkpoint.PREVIOUS):
+        for stale in (checkpoint.GENOMES, checkpoint.CURRENT, checkpoint.PREVIOUS):
             (self.folder.checkpoints / stale).unlink(missing_ok=True)
         atomic_write_text(self.folder.log, LOG_HEADER)
         self.log.size = len(LOG_HEADER)
@@ -156,12 +158,16 @@ class LearningSession:
             raise EvobtError(f"cannot read {self.folder.log}: {exc.strerror or exc}") from None
         if len(log_data) != snapshot.log_bytes:
             raise EvobtError(f"{self.folder.log} is shorter than the checkpoint says")
-        entries = self.journal.load(snapshot.journal_bytes, snapshot.journal_sha256)
+        self.tokens = snapshot.tokens
+        self.genomes = checkpoint.GenomeFile(self.folder.checkpoints / checkpoint.GENOMES, self.tokens)
+        scored, entries = self.genomes.load(*snapshot.genomes) if snapshot.genomes is not None else ([], [])
         self.log.cut_to(snapshot.log_bytes)
         self.points = _points_from_log(log_data.decode())
         cache = FitnessCache(self.search.scorer, self.config.reevaluates)
-        cache.restore(entries)
-        cache.journal.clear()
+        cache.restore_scored(scored)
+        cache.restore_entries(entries)
+        cache.restore_entries(snapshot.live)
+        cache.episodes = snapshot.episodes
         rng = RandomStream(snapshot.rng_state)
         self._wall_before = snapshot.wall_s
         self._started = time.monotonic()
@@ -185,29 +191,43 @@ class LearningSession:
         state.records.clear()
         self.log.add_lines([_log_line(record)])
         self.points.append(CurvePoint(record.episodes, record.best_fitness))
-        self.journal.add(state.cache.journal)
-        state.cache.journal.clear()
         if self.on_generation is not None:
             self.on_generation(state)
 
-    def _flush_logs(self) -> None:
-        self.journal.flush()
-        self.log.flush()
+    def _record_genomes(self, cache: FitnessCache) -> tuple[int, str]:
+        """Append the genomes evaluated since the last checkpoint to ``genomes.bin``: the
+        whole entries of those the search may come back to, the keys of the others."""
+        touched = cache.touched
+        returning = self.search.may_return(touched)
+        self.genomes.add_entries((genome, *cache.entry(genome)) for genome in returning)
+        self.genomes.add_keys(touched.difference(returning))
+        self.genomes.flush()
+        touched.clear()
+        return self.genomes.size, self.genomes.digest.hexdigest()
 
-    def _checkpoint(self, state: SearchState) -> None:
-        self._flush_logs()
+    def _checkpoint(self, state: SearchState, final: bool = False) -> None:
+        """A snapshot; ``final`` (the search has finished, nothing more is bred) needs no
+        genome file, so ``genomes.bin`` and the previous snapshot are removed after it."""
+        cache = state.cache
+        genomes = None if final else self._record_genomes(cache)
+        self.log.flush()
+        live = dict.fromkeys(self.search.live_trees(state))
         snapshot = checkpoint.Snapshot(
             generation=state.generation,
             search=self.search.save(state),
             rng_state=state.rng.state,
-            episodes=state.cache.episodes,
-            journal_bytes=self.journal.size,
-            journal_sha256=self.journal.digest.hexdigest(),
+            episodes=cache.episodes,
+            live=[(tree, *cache.entry(tree)) for tree in live],
+            tokens=self.tokens,
+            genomes=genomes,
             log_bytes=self.log.size,
             wall_s=self._clock(),
             config=self.config.to_dict(),
         )
         checkpoint.write_snapshot(self.folder.checkpoints, snapshot)
+        if final:
+            for name in (checkpoint.PREVIOUS, checkpoint.GENOMES):
+                (self.folder.checkpoints / name).unlink(missing_ok=True)
 
     def run(self, state: SearchState) -> RunResult:
         """Evolve to the end, then conclude. Ctrl-C is honoured between generations, so
@@ -234,9 +254,8 @@ class LearningSession:
                     raise KeyboardInterrupt
             progress.update(state.generation, state.cache.episodes, "choosing the tree to report", force=True)
             progress.close()
-            self._checkpoint(state)
+            self._checkpoint(state, final=True)
             conclusion = self.search.conclude(state)
-        (self.folder.checkpoints / checkpoint.PREVIOUS).unlink(missing_ok=True)
         self._write_outputs(state, final=True, conclusion=conclusion)
         meta = self.folder.read_meta()
         meta.update(
