@@ -174,7 +174,8 @@ def test_learning_builds_the_tower_in_every_deterministic_episode(tmp_path: Path
 
 
 def test_learning_on_the_noisy_level_matches_the_solved_example(tmp_path: Path) -> None:
-    best, final = learn(tmp_path, "--generations", "300")
+    """The paper's GP: the racing search spends far more episodes, slow with a simulator in Python."""
+    best, final = learn(tmp_path, "--preset", "paper", "--generations", "300")
     example = evobt.evaluate(SOLVED_TREE, task="bricks", faults="noisy", episodes=final["episodes"],
                              seed=final_episode_seed(0))
     assert final["success_rate"] >= example.completed_fraction - 0.02
