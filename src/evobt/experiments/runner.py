@@ -14,8 +14,11 @@ another writer): see :mod:`evobt.learn.lock`.
 from __future__ import annotations
 
 import json
+import statistics
 import sys
 import time
+from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,11 +27,12 @@ from evobt.errors import EvobtError
 from evobt.experiments.definitions import Experiment, run_seed
 from evobt.experiments.executors import check_reachable, run_local, run_ray
 from evobt.experiments.report import write_report
-from evobt.experiments.runs import RunOutcome, RunSpec
+from evobt.experiments.runs import RunOutcome, RunSpec, is_finished
 from evobt.experiments.search_report import write_search_report
 from evobt.gp.config import make_config
 from evobt.learn.files import atomic_write_text
 from evobt.learn.lock import folder_lock
+from evobt.learn.session import RunFolder
 
 
 @dataclass
@@ -55,34 +59,101 @@ def plan(experiment: Experiment, runs: int, base: dict[str, Any], seed: int, fol
     return specs
 
 
-class ExperimentProgress:
-    """``12 done, 2 running, 36 left`` on the terminal, redrawn as runs finish."""
+def settings(
+    experiment: Experiment, runs: int, generations: int | None, preset: str, seed: int, final_episodes: int
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """What ``experiment.json`` records, and the configuration every run starts from."""
+    if experiment.compares_searches:
+        if preset != "paper":
+            raise EvobtError(f"experiment {experiment.name!r} sets the preset of each condition; give no --preset")
+    elif generations is None:
+        generations = make_config({"preset": preset}).generations
+    asked: dict[str, Any] = {
+        "experiment": experiment.name,
+        "runs": runs,
+        "generations": generations,
+        "seed": seed,
+        "final_episodes": final_episodes,
+    }
+    if preset != "paper":
+        asked["preset"] = preset
+    if experiment.task != "pickplace":
+        asked["task"] = experiment.task
+    base: dict[str, Any] = {"final_episodes": final_episodes}
+    if generations is not None:
+        base["generations"] = generations
+    if not experiment.compares_searches:
+        base["preset"] = preset
+    return asked, base
 
-    def __init__(self, name: str, total: int, enabled: bool) -> None:
+
+def _minutes(seconds: float) -> str:
+    seconds = round(seconds)
+    return f"{seconds // 60}:{seconds % 60:02d}"
+
+
+class ExperimentProgress:
+    """``paper: 40/130 done, 2 running, 6:10 left  [2:31]`` on a terminal, redrawn as runs finish.
+
+    Time left: each unfinished run is expected to last as long as the finished runs of its
+    condition did on average (their meta.json's wall_s), or all finished runs while its
+    condition has none. That work, less what the running runs have done so far, is shared
+    by the runs running at once. The executors do not say which run finished, so a run is
+    taken to start when the one before it in its slot ends."""
+
+    def __init__(self, name: str, specs: Sequence[RunSpec], enabled: bool) -> None:
         self.name = name
-        self.total = total
+        self.total = len(specs)
         self.enabled = enabled and sys.stderr.isatty()
-        self.done = self.failed = self.running = 0
+        self.done = self.failed = 0
         self.started = time.monotonic()
+        self.unfinished = Counter(Path(spec.folder).parent for spec in specs)
+        self.durations: dict[Path, list[float]] = {}
+        self.slots: list[float] = []
+        """Start times of the running runs, oldest first."""
 
     def set_running(self, running: int) -> None:
-        self.running = running
+        self.slots = [time.monotonic()] * running
         self.draw()
 
     def finished(self, outcome: RunOutcome) -> None:
         self.done += 1
-        self.failed += 0 if outcome.ok else 1
-        self.running = min(self.running, self.total - self.done)
+        condition = Path(outcome.folder).parent
+        self.unfinished[condition] -= 1
+        if outcome.ok:
+            wall_s = RunFolder(Path(outcome.folder)).read_meta().get("wall_s")
+            if isinstance(wall_s, (int, float)):
+                self.durations.setdefault(condition, []).append(float(wall_s))
+        else:
+            self.failed += 1
+        if self.slots:
+            self.slots.pop(0)
+            if self.total - self.done > len(self.slots):
+                self.slots.append(time.monotonic())
         self.draw()
+
+    def time_left(self) -> float | None:
+        """Seconds until the last run ends, or None before any run has finished."""
+        if not self.durations:
+            return None
+        overall = statistics.fmean(value for values in self.durations.values() for value in values)
+        work = sum(
+            count * (statistics.fmean(self.durations[condition]) if condition in self.durations else overall)
+            for condition, count in self.unfinished.items()
+        )
+        now = time.monotonic()
+        work -= sum(min(now - start, overall) for start in self.slots)
+        return max(work, 0.0) / max(len(self.slots), 1)
 
     def draw(self) -> None:
         if not self.enabled:
             return
-        left = self.total - self.done - self.running
+        left = self.time_left()
+        estimate = "time left unknown until a run ends" if left is None else f"{_minutes(left)} left"
         failed = f", {self.failed} failed" if self.failed else ""
-        elapsed = time.monotonic() - self.started
         sys.stderr.write(
-            f"\r{self.name}: {self.done} done, {self.running} running, {left} left{failed}  [{elapsed:.0f}s]   "
+            f"\r{self.name}: {self.done}/{self.total} done, {len(self.slots)} running{failed}, {estimate}  "
+            f"[{_minutes(time.monotonic() - self.started)}]\x1b[K"
         )
         sys.stderr.flush()
 
@@ -91,7 +162,43 @@ class ExperimentProgress:
             sys.stderr.write("\n")
 
 
-def _check_folder(folder: Path, asked: dict[str, Any]) -> None:
+def check_executor(executor: str, ray_address: str | None) -> None:
+    """Refuse an unknown executor or an unreachable cluster before any folder is made."""
+    if executor not in ("local", "ray"):
+        raise EvobtError(f"unknown executor {executor!r}; use local or ray")
+    if executor == "ray" and ray_address:
+        check_reachable(ray_address)
+
+
+def execute(
+    name: str, specs: Sequence[RunSpec], *, jobs: int, executor: str, ray_address: str | None, quiet: bool
+) -> list[RunOutcome]:
+    """Every run of ``specs`` on one executor, with one progress line; outcomes by condition and index.
+
+    Finished runs are kept without a worker's round trip, so a finished experiment resumes at once."""
+    progress = ExperimentProgress(name, specs, enabled=not quiet)
+    outcomes, todo = [], []
+    for spec in specs:
+        if is_finished(Path(spec.folder)):
+            outcomes.append(RunOutcome(spec.condition, spec.index, spec.folder))
+            progress.finished(outcomes[-1])
+        else:
+            todo.append(spec)
+    progress.draw()
+    if todo:
+        if executor == "local":
+            running = run_local(todo, jobs, progress.set_running)
+        else:
+            running = run_ray(todo, jobs, ray_address, progress.set_running)
+        for outcome in running:
+            outcomes.append(outcome)
+            progress.finished(outcome)
+    progress.close()
+    return sorted(outcomes, key=lambda outcome: (outcome.condition, outcome.index))
+
+
+def check_folder(folder: Path, asked: dict[str, Any]) -> None:
+    """Record ``asked`` in a new folder's experiment.json, or refuse a folder that holds other settings."""
     record = folder / "experiment.json"
     if record.exists():
         try:
@@ -129,49 +236,15 @@ def run_experiment(
     unless ``generations`` is given; an experiment that compares searches sets the preset
     of each condition itself.
     """
-    if experiment.compares_searches:
-        if preset != "paper":
-            raise EvobtError(f"experiment {experiment.name!r} sets the preset of each condition; give no --preset")
-    elif generations is None:
-        generations = make_config({"preset": preset}).generations
-    asked: dict[str, Any] = {
-        "experiment": experiment.name,
-        "runs": runs,
-        "generations": generations,
-        "seed": seed,
-        "final_episodes": final_episodes,
-    }
-    if preset != "paper":
-        asked["preset"] = preset
-    if experiment.task != "pickplace":
-        asked["task"] = experiment.task
-    base: dict[str, Any] = {"final_episodes": final_episodes}
-    if generations is not None:
-        base["generations"] = generations
-    if not experiment.compares_searches:
-        base["preset"] = preset
+    asked, base = settings(experiment, runs, generations, preset, seed, final_episodes)
     specs = plan(experiment, runs, base, seed, folder)
-    if executor not in ("local", "ray"):
-        raise EvobtError(f"unknown executor {executor!r}; use local or ray")
-    if executor == "ray" and ray_address:
-        check_reachable(ray_address)
+    check_executor(executor, ray_address)
     with folder_lock(folder):  # its runs lock their own folders, in the workers
-        _check_folder(folder, asked)
-        progress = ExperimentProgress(experiment.name, len(specs), enabled=not quiet)
-        progress.draw()
-        if executor == "local":
-            outcomes_iter = run_local(specs, jobs, progress.set_running)
-        else:
-            outcomes_iter = run_ray(specs, jobs, ray_address, progress.set_running)
-        result = ExperimentResult(folder)
-        for outcome in outcomes_iter:
-            result.outcomes.append(outcome)
-            progress.finished(outcome)
-        progress.close()
-        result.outcomes.sort(key=lambda outcome: (outcome.condition, outcome.index))
-        finished = [o for o in result.outcomes if o.ok]
+        check_folder(folder, asked)
+        outcomes = execute(experiment.name, specs, jobs=jobs, executor=executor, ray_address=ray_address, quiet=quiet)
+        finished = [o for o in outcomes if o.ok]
         if experiment.compares_searches:
             write_search_report(experiment, folder, runs, finished)
         else:
             write_report(experiment, folder, runs, finished)
-    return result
+    return ExperimentResult(folder, outcomes)
