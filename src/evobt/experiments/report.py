@@ -15,6 +15,7 @@ from evobt.learn.files import atomic_write_text
 
 SAFE_MOVES = ("move_pick_s", "move_place_s")
 GRID_POINTS = 400
+COMPLETES = 0.5
 
 
 @dataclass(frozen=True)
@@ -36,6 +37,15 @@ class RunData:
                 break
             value = best
         return value
+
+    @property
+    def uses_safe_moves(self) -> bool:
+        return any(move in self.best_text.split() for move in SAFE_MOVES)
+
+    @property
+    def completes(self) -> bool:
+        """The best tree completes the task in more than half of its fresh episodes."""
+        return self.success_rate > COMPLETES
 
     def episodes_to(self, threshold: float) -> int | None:
         for count, best in zip(self.episodes, self.best, strict=True):
@@ -126,26 +136,28 @@ def _format(value: float | None, digits: int = 2) -> str:
     return "-" if value is None or math.isnan(value) else f"{value:.{digits}f}"
 
 
-def summary_markdown(experiment: Experiment, runs_asked: int, by_condition: dict[str, list[RunData]]) -> str:
+def threshold_note(experiment: Experiment, by_condition: dict[str, list[RunData]]) -> str:
+    """What the summary table's threshold and success columns mean."""
     episodes = sorted({run.final_episodes for runs in by_condition.values() for run in runs})
     if experiment.threshold is None:
         threshold = "No threshold for 'episodes to threshold' (the task sets no fitness_threshold). "
     else:
         threshold = f"Threshold for 'episodes to threshold': best fitness >= {experiment.threshold:g}. "
-    lines = [
-        f"# {experiment.title}",
-        "",
-        threshold + f"Success rate: the best tree of each run re-scored on {', '.join(map(str, episodes)) or 'no'} "
-        "fresh episodes at its level.",
-        "",
-    ]
+    return threshold + (
+        f"Success rate: the best tree of each run re-scored on {', '.join(map(str, episodes)) or 'no'} "
+        "fresh episodes at its level."
+    )
+
+
+def summary_table(experiment: Experiment, runs_asked: int, by_condition: dict[str, list[RunData]]) -> list[str]:
+    """The summary's table, one row per condition (also copied into the paper's report)."""
     header = "| condition | runs | final best fitness (mean ± sd) | median episodes to threshold | reached | "
     header += "success rate of best trees (mean, min) | best-tree length (median) |"
     rule = "|---|---|---|---|---|---|---|"
     if experiment.name == "safety":
         header += " use safe moves |"
         rule += "---|"
-    lines += [header, rule]
+    lines = [header, rule]
     for condition in experiment.conditions:
         runs = by_condition.get(condition.name, [])
         if not runs:
@@ -165,10 +177,22 @@ def summary_markdown(experiment: Experiment, runs_asked: int, by_condition: dict
             f"{statistics.fmean(success):.3f}, {min(success):.3f} | {length:g} |"
         )
         if experiment.name == "safety":
-            safe = sum(any(move in run.best_text.split() for move in SAFE_MOVES) for run in runs)
-            row += f" {safe}/{len(runs)} |"
+            row += f" {sum(run.uses_safe_moves for run in runs)}/{len(runs)} |"
         lines.append(row)
-    lines += ["", "## Best trees", ""]
+    return lines
+
+
+def summary_markdown(experiment: Experiment, runs_asked: int, by_condition: dict[str, list[RunData]]) -> str:
+    lines = [
+        f"# {experiment.title}",
+        "",
+        threshold_note(experiment, by_condition),
+        "",
+        *summary_table(experiment, runs_asked, by_condition),
+        "",
+        "## Best trees",
+        "",
+    ]
     for condition in experiment.conditions:
         for run in by_condition.get(condition.name, []):
             lines.append(
@@ -178,7 +202,10 @@ def summary_markdown(experiment: Experiment, runs_asked: int, by_condition: dict
     return "\n".join(lines) + "\n"
 
 
-def write_report(experiment: Experiment, folder: Path, runs_asked: int, outcomes: list[RunOutcome]) -> None:
+def write_report(
+    experiment: Experiment, folder: Path, runs_asked: int, outcomes: list[RunOutcome]
+) -> dict[str, list[RunData]]:
+    """curves.csv, the figure and summary.md; the runs' data by condition, for the paper's report."""
     runs = [load_run(outcome) for outcome in outcomes]
     by_condition: dict[str, list[RunData]] = {}
     for run in runs:
@@ -187,3 +214,4 @@ def write_report(experiment: Experiment, folder: Path, runs_asked: int, outcomes
     if runs:
         write_figure(folder, experiment, by_condition)
     atomic_write_text(folder / "summary.md", summary_markdown(experiment, runs_asked, by_condition))
+    return by_condition
