@@ -1,6 +1,8 @@
 """``evobt experiment``: the paper's experiments, many runs in parallel, with a report.
 
 With ``--task`` (a task other than pickplace), ``faults`` compares all the task's fault levels.
+``paper`` runs faults, noise, safety and scenarios with the paper's GP in one go, into one
+folder with one report (report.md) that checks each of the paper's claims.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from pathlib import Path
 from evobt.cli.options import whole_number
 from evobt.errors import EvobtError
 from evobt.experiments import EXPERIMENTS, Experiment, experiment, run_experiment, task_faults_experiment
+from evobt.experiments.paper import PAPER_EXPERIMENTS, run_paper
 from evobt.gp.config import PRESETS
 from evobt.rng import MAX_SEED
 from evobt.tasks.registry import load_task
@@ -20,7 +23,9 @@ from evobt.tasks.registry import load_task
 
 def register(commands: argparse._SubParsersAction) -> None:
     parser = commands.add_parser("experiment", help="run one of the paper's experiments", description=__doc__)
-    parser.add_argument("name", choices=tuple(EXPERIMENTS), help="which experiment")
+    parser.add_argument(
+        "name", choices=(*EXPERIMENTS, "paper"), help=f"which experiment; paper: {', '.join(PAPER_EXPERIMENTS)} at once"
+    )
     parser.add_argument(
         "--task", default="pickplace", help="pickplace (default); for bricks or package.module:NAME, only 'faults'"
     )
@@ -30,7 +35,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--preset", choices=tuple(PRESETS), default="paper",
-        help="search of every run (default paper: the paper's GP); 'search' sets its own",
+        help="search of every run (default paper: the paper's GP); 'search' sets its own, 'paper' takes no other",
     )
     parser.add_argument("--jobs", type=whole_number(1, 1024), default=os.cpu_count() or 1, help="parallel runs")
     parser.add_argument("--executor", choices=("local", "ray"), default="local", help="where runs run")
@@ -55,23 +60,30 @@ def _experiment(name: str, task: str) -> tuple[Experiment, str]:
 def run(args: argparse.Namespace) -> int:
     if args.ray_address and args.executor != "ray":
         raise EvobtError("--ray-address goes with --executor ray")
-    chosen, default_name = _experiment(args.name, args.task)
-    folder = args.out or Path("experiments") / default_name
-    result = run_experiment(
-        chosen,
-        folder,
-        runs=args.runs,
-        generations=args.generations,
-        preset=args.preset,
-        seed=args.seed,
-        jobs=args.jobs,
-        executor=args.executor,
-        ray_address=args.ray_address,
-        final_episodes=args.final_episodes,
-        quiet=args.quiet,
-    )
+    common = {
+        "runs": args.runs,
+        "generations": args.generations,
+        "seed": args.seed,
+        "jobs": args.jobs,
+        "executor": args.executor,
+        "ray_address": args.ray_address,
+        "final_episodes": args.final_episodes,
+        "quiet": args.quiet,
+    }
+    if args.name == "paper":
+        if args.task != "pickplace" or args.preset != "paper":
+            raise EvobtError("experiment 'paper' runs the paper's GP on the pickplace task; give no --task or --preset")
+        folder = args.out or Path("experiments") / "paper"
+        result = run_paper(folder, **common)
+        report = folder / "report.md"
+    else:
+        chosen, default_name = _experiment(args.name, args.task)
+        folder = args.out or Path("experiments") / default_name
+        result = run_experiment(chosen, folder, preset=args.preset, **common)
+        report = folder / "summary.md"
     for failure in result.failures:
-        print(f"error: run {failure.condition}/run-{failure.index} failed: {failure.error}", file=sys.stderr)
+        where = Path(failure.folder).relative_to(folder)
+        print(f"error: run {where.as_posix()} failed: {failure.error}", file=sys.stderr)
     if not args.quiet:
-        print(f"report: {folder / 'summary.md'}")
+        print(f"report: {report}")
     return 1 if result.failures else 0
