@@ -111,8 +111,8 @@ def run_ray(
     try:
         remote = ray.remote(num_cpus=1, max_retries=MAX_POOL_RESTARTS)(execute_run)
         waiting = {remote.remote(spec): spec for spec in specs}
-        if on_running is not None:
-            on_running(min(jobs, len(waiting)))
+        if on_running is not None:  # a cluster runs as many at once as it has CPUs, whatever --jobs says
+            on_running(min(int(ray.cluster_resources().get("CPU", jobs)), len(waiting)))
         while waiting:
             done, _ = ray.wait(list(waiting), num_returns=1)
             for ref in done:
