@@ -34,6 +34,8 @@ class Part:
 
 @dataclass(frozen=True)
 class Claim:
+    """One of the paper's claims: what evobt measured, the verdict, the rule that gave it and its table."""
+
     statement: str
     measured: str
     verdict: str
