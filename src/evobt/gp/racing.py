@@ -382,7 +382,8 @@ class RacingSearch:
         """Trees of the initial length: offspring and grafts are never genomes scored before,
         but a restart that draws no new random tree in ``MAX_ATTEMPTS`` keeps its last draw."""
         length = self.config.initial_length
-        return [tree for tree in genomes if len(tree) - tree.count(UP) == length]
+        longest = 2 * length - 1  # every control node has a child, so at most length - 1 brackets
+        return [tree for tree in genomes if len(tree) <= longest and len(tree) - tree.count(UP) == length]
 
     def load(self, data: dict[str, Any], generation: int, rng: RandomStream, cache: FitnessCache) -> SearchState:
         world = Archipelago(
