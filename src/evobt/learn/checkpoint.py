@@ -36,7 +36,7 @@ from evobt.errors import EvobtError
 from evobt.genome.tokens import Tree
 from evobt.learn.files import atomic_write_bytes
 
-FORMAT = "evobt-checkpoint-3"
+FORMAT = "evobt-checkpoint-4"
 CURRENT = "checkpoint.json"
 PREVIOUS = "checkpoint.prev.json"
 GENOMES = "genomes.bin"
