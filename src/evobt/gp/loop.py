@@ -31,6 +31,11 @@ class Population:
     trees: list[Tree]
     fitness: list[float]
 
+    def best(self) -> tuple[Tree, float]:
+        """The fittest member (the first of equals) and its fitness."""
+        (index,) = elites(self.fitness, 1)
+        return self.trees[index], self.fitness[index]
+
 
 class Evolution:
     """Runs the paper's GP of one configuration with one batch scorer."""
@@ -104,8 +109,7 @@ class Evolution:
 
     def _record(self, state: SearchState, wall_s: float) -> None:
         members: Population = state.extra
-        (index,) = elites(members.fitness, 1)
-        state.best_tree, state.best_fitness = members.trees[index], members.fitness[index]
+        state.best_tree, state.best_fitness = members.best()
         state.records.append(
             GenerationRecord(
                 state.generation,
@@ -138,7 +142,4 @@ class Evolution:
 
     def load(self, data: dict[str, Any], generation: int, rng: RandomStream, cache: FitnessCache) -> SearchState:
         members = Population([tuple(tree) for tree in data["population"]], [float(v) for v in data["fitness"]])
-        state = SearchState(generation, rng, cache, [], members.trees[0], members.fitness[0], members)
-        (index,) = elites(members.fitness, 1)
-        state.best_tree, state.best_fitness = members.trees[index], members.fitness[index]
-        return state
+        return SearchState(generation, rng, cache, [], *members.best(), members)

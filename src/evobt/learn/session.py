@@ -159,21 +159,11 @@ class LearningSession:
         snapshot, used = checkpoint.read_snapshot(self.folder.checkpoints)
         if snapshot.config != self.config.to_dict():
             raise EvobtError(f"{self.folder.path}: config.toml does not match the checkpoint")
-        try:
-            log_data = self.folder.log.read_bytes()[: snapshot.log_bytes]
-        except OSError as exc:
-            raise EvobtError(f"cannot read {self.folder.log}: {exc.strerror or exc}") from None
-        if len(log_data) != snapshot.log_bytes:
-            raise EvobtError(f"{self.folder.log} is shorter than the checkpoint says")
+        log_data = _checkpointed_prefix(self.folder.log, snapshot.log_bytes)
         self.tokens = snapshot.tokens
         self.genomes = checkpoint.GenomeFile(self.folder.checkpoints / checkpoint.GENOMES, self.tokens)
         scored, entries = self.genomes.load(*snapshot.genomes) if snapshot.genomes is not None else ([], [])
-        try:
-            history_data = self.folder.history.read_bytes()[: snapshot.history_bytes]
-        except OSError as exc:
-            raise EvobtError(f"cannot read {self.folder.history}: {exc.strerror or exc}") from None
-        if len(history_data) != snapshot.history_bytes:
-            raise EvobtError(f"{self.folder.history} is shorter than the checkpoint says")
+        history_data = _checkpointed_prefix(self.folder.history, snapshot.history_bytes)
         self.log.cut_to(snapshot.log_bytes)
         self.history.cut_to(snapshot.history_bytes)
         self._last_best = _last_history_tree(history_data.decode())
@@ -354,6 +344,17 @@ def _points_from_log(text: str) -> list[CurvePoint]:
         fields = line.split(",")
         points.append(CurvePoint(int(fields[1]), float(fields[2])))
     return points
+
+
+def _checkpointed_prefix(path: Path, size: int) -> bytes:
+    """The first ``size`` bytes of an append-only file, which the snapshot says it holds."""
+    try:
+        data = path.read_bytes()[:size]
+    except OSError as exc:
+        raise EvobtError(f"cannot read {path}: {exc.strerror or exc}") from None
+    if len(data) != size:
+        raise EvobtError(f"{path} is shorter than the checkpoint says")
+    return data
 
 
 def _last_history_tree(text: str) -> tuple[str, ...]:
