@@ -6,6 +6,18 @@ The paper's pick-and-place is :mod:`evobt.tasks.pickplace`; brick tower assembly
 
 from evobt.tasks.base import EpisodeOutcome, Pool, SimulatorTask, Task, pool_from_lists
 from evobt.tasks.check import check_task
+from evobt.tasks.planning import ActionRule, PlanningModel, planning_model_from_toml
 from evobt.tasks.registry import load_task
 
-__all__ = ["EpisodeOutcome", "Pool", "SimulatorTask", "Task", "check_task", "load_task", "pool_from_lists"]
+__all__ = [
+    "ActionRule",
+    "EpisodeOutcome",
+    "PlanningModel",
+    "Pool",
+    "SimulatorTask",
+    "Task",
+    "check_task",
+    "load_task",
+    "planning_model_from_toml",
+    "pool_from_lists",
+]

@@ -15,6 +15,10 @@ early only when later steps could not even start:
    the global ``random`` (and numpy) generators are reseeded; at a level where actions
    can fail, different streams give different outcomes for some tree.
 
+Between 2 and 3, a task's optional ``planning_model`` (preconditions and effects) is
+checked: names it uses, conditions no action makes true, actions that need what only
+they make (:func:`evobt.tasks.planning.planning_problems`).
+
 Random trees come from a fixed seed, so a task gets the same verdict every time; the
 global random state is restored afterwards.
 """
@@ -35,6 +39,7 @@ from evobt.genome.forms import tree_to_text
 from evobt.genome.tokens import FALLBACK, SEQUENCE, UP, Tree, Vocabulary
 from evobt.rng import RandomStream
 from evobt.tasks.base import SimulatorTask, noise_free
+from evobt.tasks.planning import planning_problems
 
 TREE_SEED = 0x7A5C
 TREES_PER_POOL = 40
@@ -401,6 +406,9 @@ def _check(task: object, report: _Report) -> None:
     levels = _check_faults(task, report)
     if report.problems or not pools or not levels:
         return
+    if getattr(task, "planning_model", None) is not None:
+        for problem in planning_problems(task.planning_model, task.vocabulary):  # type: ignore[attr-defined]
+            report.add(problem)
     if isinstance(task, SimulatorTask) and not _check_behaviors(task, pools, leaves, report):
         return
     _check_episodes(task, _episode_trees(pools, getattr(task, "default_pool", None)), levels, report)
