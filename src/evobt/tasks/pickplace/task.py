@@ -4,14 +4,18 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+from evobt.engine.nodes import Behavior
 from evobt.genome.tokens import Tree
 from evobt.rng import RandomStream
 from evobt.tasks.base import EpisodeOutcome, Pool
 from evobt.tasks.pickplace import episode
-from evobt.tasks.pickplace.behaviors import VOCABULARY
+from evobt.tasks.pickplace.behaviors import VOCABULARY, make_behavior
 from evobt.tasks.pickplace.faults import FAULT_LEVELS, FaultLevel
+from evobt.tasks.pickplace.planning import planning_model
 from evobt.tasks.pickplace.pools import default_pool_name, pools
 from evobt.tasks.pickplace.settings import PickPlaceSettings
+from evobt.tasks.pickplace.simulator import PickPlaceWorld
+from evobt.tasks.planning import PlanningModel
 
 
 class PickPlaceTask:
@@ -26,6 +30,7 @@ class PickPlaceTask:
         PickPlaceSettings(scenario=scenario, delta=delta)
         self.scenario = scenario
         self.delta = float(delta)
+        self.planning_model: PlanningModel = planning_model(scenario)
 
     @property
     def pools(self) -> Mapping[str, Pool]:
@@ -45,3 +50,11 @@ class PickPlaceTask:
     def score_episode(self, tree: Tree, faults: str, stream: RandomStream) -> EpisodeOutcome:
         level = self.fault_levels[faults]
         return episode.score_episode(tree, self.scenario, level, self.delta, stream)
+
+    # ----- what the planner watches: one world of the scenario's first cube layout -----
+
+    def reset(self, faults: FaultLevel, stream: RandomStream) -> PickPlaceWorld:
+        return PickPlaceWorld(episode.cube_layouts(self.scenario)[0], faults, stream)
+
+    def make_behavior(self, token: str, world: PickPlaceWorld) -> Behavior:
+        return make_behavior(token, world)

@@ -1,0 +1,43 @@
+"""``evobt plan``: a tree planned backwards from the goal, with the task's preconditions and effects."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from evobt.cli.options import add_task_options
+from evobt.errors import EvobtError
+from evobt.plan import make_plan
+from evobt.tasks.pickplace.task import PickPlaceTask
+from evobt.tasks.registry import load_task
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser("plan", help="plan a tree from preconditions and effects", description=__doc__)
+    add_task_options(parser)
+    parser.add_argument("--pool", help="the pool the tree may use (default: the run's pool for --faults)")
+    parser.add_argument("--goal", nargs="+", action="extend", metavar="COND",
+                        help="the conditions to reach (default: the task's own goal)")
+    parser.add_argument("--json", action="store_true", help="print a JSON object (tokens, goal, pool, ...)")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.task == "pickplace":
+        task = PickPlaceTask(args.scenario or 1, args.delta or 0.0)
+    elif args.scenario is not None or args.delta is not None:
+        raise EvobtError("--scenario and --delta are options of the pickplace task only")
+    else:
+        task = load_task(args.task)
+    plan = make_plan(task, faults=args.faults, pool=args.pool, goal=args.goal)
+    if args.json:
+        print(json.dumps({"tree": list(plan.tree), "text": plan.text, "goal": list(plan.goal), "pool": plan.pool,
+                          "level": plan.level, "reached": plan.reached, "expansions": plan.expansions,
+                          "stopped": plan.stopped}))
+    else:
+        print(plan.text)
+    if not plan.reached:
+        print(f"warning: the plan does not reach the goal in the simulated episode at {plan.level!r} ({plan.stopped})",
+              file=sys.stderr)
+    return 0
