@@ -127,12 +127,12 @@ def test_the_search_experiment_compares_both_searches_on_the_same_seeds_and_epis
     assert not result.failures
     with open(folder / "search.csv", newline="") as handle:
         rows = list(csv.DictReader(handle))
-    assert len(rows) == 14 and {row["preset"] for row in rows} == {"paper", "racing"}
+    assert len(rows) == 14 and {row["method"] for row in rows} == {"paper", "racing"}
     by_target: dict[str, list[dict[str, str]]] = {}
     for row in rows:
         by_target.setdefault(row["target"], []).append(row)
     for pair in by_target.values():
-        paper, racing = sorted(pair, key=lambda row: row["preset"])
+        paper, racing = sorted(pair, key=lambda row: row["method"])
         assert paper["seed"] == racing["seed"] == "1"
         # the expert tree is scored on each run's own fresh episodes: the same seed gives the same episodes
         assert paper["expert_success"] == racing["expert_success"]

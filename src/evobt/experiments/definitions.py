@@ -25,6 +25,44 @@ class Condition:
 
 
 @dataclass(frozen=True)
+class Target:
+    """A learning problem with an expert's hand-written tree to match or beat."""
+
+    name: str
+    label: str
+    settings: dict[str, Any]
+    expert: str
+
+
+@dataclass(frozen=True)
+class Method:
+    """A way of learning, as configuration overrides (a search, or planning then a search)."""
+
+    name: str
+    label: str
+    overrides: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Methods side by side on targets: condition ``METHOD-TARGET`` runs one on the other
+    (the target's settings win), every method on the same seeds."""
+
+    targets: tuple[Target, ...]
+    methods: tuple[Method, ...]
+    plans: bool = False
+    """The report also scores the planner's tree alone, on each run's fresh episodes."""
+
+    def conditions(self) -> tuple[Condition, ...]:
+        return tuple(
+            Condition(f"{method.name}-{target.name}", f"{target.label}, {method.label}",
+                      {**method.overrides, **target.settings})
+            for target in self.targets
+            for method in self.methods
+        )
+
+
+@dataclass(frozen=True)
 class Experiment:
     """A set of conditions learnt side by side, with what the report measures."""
 
@@ -34,18 +72,13 @@ class Experiment:
     threshold: float | None
     """Fitness a run must reach for 'episodes to threshold' (stated in the report); None: no such column."""
     task: str = "pickplace"
-    compares_searches: bool = False
-    """Its conditions set their own preset (``--preset`` does not apply) and its report compares searches."""
+    comparison: Comparison | None = None
+    """Set when the experiment compares methods against expert trees: its conditions set
+    their own preset (``--preset`` does not apply) and its report is the comparison's."""
 
-
-@dataclass(frozen=True)
-class Target:
-    """A learning problem with an expert's hand-written tree to match or beat."""
-
-    name: str
-    label: str
-    settings: dict[str, Any]
-    expert: str
+    @property
+    def compares_searches(self) -> bool:
+        return self.comparison is not None
 
 
 FIG1 = "f( task_done? s( localise up f( have_block? s( tuck move_pick0 ) ) down pick move_place place ) )"
@@ -72,7 +105,7 @@ TARGETS: tuple[Target, ...] = (
     Target("s3-stoch3", "scenario 3, stoch3", {"scenario": 3, "faults": "stoch3"}, THREE_CUBES),
 )
 """The seven conditions on which evobt's search is measured against the paper's GP."""
-COMPARED_PRESETS = ("paper", "racing")
+SEARCHES = Comparison(TARGETS, tuple(Method(preset, preset, {"preset": preset}) for preset in ("paper", "racing")))
 
 
 def run_seed(experiment_seed: int, condition: str, index: int) -> int:
@@ -123,13 +156,9 @@ EXPERIMENTS: dict[str, Experiment] = {
     "search": Experiment(
         "search",
         "The paper's GP and the racing search against an expert's trees",
-        tuple(
-            Condition(f"{preset}-{target.name}", f"{target.label}, {preset}", {"preset": preset, **target.settings})
-            for target in TARGETS
-            for preset in COMPARED_PRESETS
-        ),
+        SEARCHES.conditions(),
         threshold=None,
-        compares_searches=True,
+        comparison=SEARCHES,
     ),
 }
 

@@ -24,11 +24,11 @@ from pathlib import Path
 from typing import Any
 
 from evobt.errors import EvobtError
+from evobt.experiments.comparison_report import write_comparison_report
 from evobt.experiments.definitions import Experiment, run_seed
 from evobt.experiments.executors import check_reachable, run_local, run_ray
 from evobt.experiments.report import write_report
 from evobt.experiments.runs import RunOutcome, RunSpec, is_finished
-from evobt.experiments.search_report import write_search_report
 from evobt.gp.config import make_config
 from evobt.learn.files import atomic_write_text
 from evobt.learn.lock import folder_lock
@@ -244,7 +244,7 @@ def run_experiment(
         outcomes = execute(experiment.name, specs, jobs=jobs, executor=executor, ray_address=ray_address, quiet=quiet)
         finished = [o for o in outcomes if o.ok]
         if experiment.compares_searches:
-            write_search_report(experiment, folder, runs, finished)
+            write_comparison_report(experiment, folder, runs, finished)
         else:
             write_report(experiment, folder, runs, finished)
     return ExperimentResult(folder, outcomes)
