@@ -100,6 +100,7 @@ def run_ray(
                 ray.init(address=address, log_to_driver=False)
             else:
                 ray.init(
+                    address="local",  # a private instance of --jobs CPUs, even when a cluster runs on this machine
                     num_cpus=jobs,
                     include_dashboard=False,
                     log_to_driver=False,
