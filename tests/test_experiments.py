@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import socket
 import subprocess
 import sys
@@ -63,9 +64,9 @@ def test_ray_runs_on_a_started_cluster_and_privately_beside_it(one_job: Path, tm
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
+    ray_folder = tempfile.mkdtemp(prefix="ray", dir="/tmp")  # short: Ray's socket paths must fit
     subprocess.run([str(ray_command), "start", "--head", "--num-cpus", "1", "--include-dashboard=false",
-                    "--node-ip-address", "127.0.0.1", "--port", str(port),
-                    "--temp-dir", tempfile.mkdtemp(prefix="ray", dir="/tmp")],  # short: Ray's socket paths must fit
+                    "--node-ip-address", "127.0.0.1", "--port", str(port), "--temp-dir", ray_folder],
                    check=True, capture_output=True, timeout=120)
     try:
         run_experiment(experiment("safety"), tmp_path / "cluster", jobs=2, executor="ray",
@@ -73,6 +74,7 @@ def test_ray_runs_on_a_started_cluster_and_privately_beside_it(one_job: Path, tm
         run_experiment(experiment("safety"), tmp_path / "private", jobs=2, executor="ray", **TINY)
     finally:
         subprocess.run([str(ray_command), "stop", "--force"], check=False, capture_output=True, timeout=120)
+        shutil.rmtree(ray_folder, ignore_errors=True)
     assert results(tmp_path / "cluster") == results(one_job)
     assert results(tmp_path / "private") == results(one_job)
 
