@@ -8,17 +8,16 @@ import sys
 from pathlib import Path
 
 from evobt.cli.options import add_seed_option, add_task_options, whole_number
+from evobt.cli.tree_file import read_tree_lines
 from evobt.errors import EvobtError, TreeError
 from evobt.evaluate import evaluate_many, get_evaluator
 from evobt.evaluate.api import Evaluation
-from evobt.genome import read_tree, rule_violations
+from evobt.genome import read_tree, read_valid_tree
 from evobt.genome.tokens import Tree
 from evobt.tasks.base import Task
 from evobt.tasks.pickplace.pools import pool
 from evobt.tasks.pickplace.task import PickPlaceTask
 from evobt.tasks.registry import load_task
-
-MAX_INPUT_BYTES = 64 * 1024 * 1024
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -33,25 +32,6 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--pool", help="with --check: the pool every leaf must belong to")
     parser.add_argument("--json", action="store_true", help="one JSON object per tree")
     parser.set_defaults(run=run)
-
-
-def _read_input(path: Path) -> list[tuple[str, str]]:
-    """(where, text) of each non-blank line; '#' starts a comment line."""
-    try:
-        if path.stat().st_size > MAX_INPUT_BYTES:
-            raise EvobtError(f"{path}: larger than {MAX_INPUT_BYTES // 2**20} MiB")
-        text = path.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError:
-        raise EvobtError(f"{path}: not UTF-8 text") from None
-    except OSError as exc:
-        raise EvobtError(f"cannot read {path}: {exc.strerror or exc}") from None
-    lines = []
-    for number, line in enumerate(text.splitlines(), start=1):
-        if line.strip() and not line.lstrip().startswith("#"):
-            lines.append((f"{path}:{number}: ", line))
-    if not lines:
-        raise EvobtError(f"{path}: no trees in the file")
-    return lines
 
 
 def _pool_leaves(task: Task, name: str | None) -> tuple[str, ...] | None:
@@ -70,13 +50,9 @@ def _parse(sources: list[tuple[str, str]], args: argparse.Namespace, task: Task)
     trees = []
     for where, text in sources:
         try:
-            tree = read_tree(text, vocabulary)
+            tree = read_valid_tree(text, vocabulary, leaves) if args.check else read_tree(text, vocabulary)
         except TreeError as exc:
             raise TreeError(f"{where}{exc}") from None
-        if args.check:
-            problems = rule_violations(tree, vocabulary, leaves)
-            if problems:
-                raise TreeError(f"{where}{problems[0]}")
         trees.append(tree)
     return trees
 
@@ -100,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     if not pickplace and (args.scenario is not None or args.delta is not None):
         raise EvobtError("--scenario and --delta are options of the pickplace task only")
     task = PickPlaceTask() if pickplace else load_task(args.task)
-    sources = _read_input(args.input) if args.input else [("", args.tree)]
+    sources = read_tree_lines(args.input) if args.input else [("", args.tree)]
     trees = _parse(sources, args, task)
     results = evaluate_many(
         trees,

@@ -1,6 +1,13 @@
 """Trees as token tuples: alphabet, forms, checks and subtree spans."""
 
-from evobt.genome.forms import read_tree, tokens_from_json, tokens_from_text, tree_to_json, tree_to_text
+from evobt.genome.forms import (
+    read_tree,
+    read_valid_tree,
+    tokens_from_json,
+    tokens_from_text,
+    tree_to_json,
+    tree_to_text,
+)
 from evobt.genome.rules import check_well_formed, is_valid, rule_violations
 from evobt.genome.spans import child_starts, parent_of, subtree_end
 from evobt.genome.tokens import (
@@ -29,6 +36,7 @@ __all__ = [
     "is_valid",
     "parent_of",
     "read_tree",
+    "read_valid_tree",
     "rule_violations",
     "subtree_end",
     "tokens_from_json",

@@ -8,9 +8,10 @@ token tuple; :func:`read_tree` tells them apart by the leading ``[``.
 from __future__ import annotations
 
 import json
+from collections.abc import Collection
 
 from evobt.errors import TreeError
-from evobt.genome.rules import check_well_formed
+from evobt.genome.rules import check_well_formed, rule_violations
 from evobt.genome.tokens import Tree, Vocabulary
 
 MAX_TREE_TOKENS = 100_000
@@ -46,6 +47,16 @@ def read_tree(text: str, vocabulary: Vocabulary) -> Tree:
         raise TreeError(f"the tree has {len(tokens)} tokens; at most {MAX_TREE_TOKENS} are read")
     check_well_formed(tokens, vocabulary)
     return tokens
+
+
+def read_valid_tree(text: str, vocabulary: Vocabulary, pool: Collection[str] | None = None) -> Tree:
+    """Parse either form and refuse a tree that learning could not hold: the first
+    structural rule it breaks (or leaf outside ``pool``) is named, with its position."""
+    tree = read_tree(text, vocabulary)
+    problems = rule_violations(tree, vocabulary, pool)
+    if problems:
+        raise TreeError(problems[0])
+    return tree
 
 
 def tree_to_text(tree: Tree) -> str:
