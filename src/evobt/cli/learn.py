@@ -6,9 +6,10 @@ import argparse
 import sys
 from pathlib import Path
 
+from evobt.cli.init_sources import initial_trees
 from evobt.cli.options import non_negative_number, whole_number
 from evobt.errors import EvobtError
-from evobt.gp.config import PRESETS, load_config_file, make_config
+from evobt.gp.config import PRESETS, load_config_file, make_config, with_overrides
 from evobt.learn import learn, resume
 from evobt.rng import MAX_SEED
 from evobt.tasks.pickplace.faults import FAULT_LEVELS
@@ -40,6 +41,14 @@ def register(commands: argparse._SubParsersAction) -> None:
         help="search and parameters: racing (default, evobt's search), paper (the paper's GP, Table I), "
         "authors-code (the paper's GP as in the authors' script)",
     )
+    parser.add_argument(
+        "--init",
+        action="append",
+        metavar="SOURCE",
+        help="trees that join generation 0 (repeatable; random trees fill the rest): 'plan' (the planner's "
+        "tree), a tree in text or JSON form, a file of trees (one a line), or a run folder (its last "
+        "population, best first, at most --population trees); config.toml records the trees",
+    )
     parser.add_argument("--config", type=Path, help="a TOML configuration (flags override it)")
     parser.add_argument("--out", type=Path, help="run folder (default runs/scenarioS-FAULTS-seedN or runs/TASK-...)")
     parser.add_argument("--resume", type=Path, metavar="DIR", help="continue the run in DIR")
@@ -54,7 +63,7 @@ def register(commands: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     given = {name: getattr(args, name) for name in CONFIG_FLAGS if getattr(args, name) is not None}
     if args.resume is not None:
-        if given or args.config or args.out:
+        if given or args.config or args.out or args.init:
             raise EvobtError("--resume continues a run as configured; give no other run options")
         result = resume(
             args.resume, engine=args.engine, quiet=args.quiet, checkpoint_generations=args.checkpoint_every
@@ -62,9 +71,14 @@ def run(args: argparse.Namespace) -> int:
     else:
         values = load_config_file(args.config) if args.config else {}
         values.update(given)
+        if args.init:
+            values.pop("initial_trees", None)  # --init replaces the trees of --config
         config = make_config(values)
+        if args.init:
+            config = with_overrides(config, initial_trees=tuple(initial_trees(args.init, config)))
         result = learn(
-            config, args.out, engine=args.engine, quiet=args.quiet, checkpoint_generations=args.checkpoint_every
+            config, args.out, engine=args.engine, quiet=args.quiet, checkpoint_generations=args.checkpoint_every,
+            init_sources=args.init or (),
         )
     if not args.quiet:
         if result.interval is None:

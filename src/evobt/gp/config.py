@@ -17,6 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from evobt.errors import EvobtError
+from evobt.genome.tokens import Tree
+from evobt.gp.initial import initial_tree_texts
 from evobt.rng import MAX_SEED
 from evobt.tasks.base import Task, noise_free
 from evobt.tasks.pickplace.task import PickPlaceTask
@@ -76,6 +78,8 @@ class LearnConfig:
     select_episodes: int = 2000
     confirm_episodes: int = 2000
     simplify: bool = True
+    # trees that join generation 0 (text forms, distinct); random trees fill the rest
+    initial_trees: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if not isinstance(self.task, str) or not self.task:
@@ -87,6 +91,9 @@ class LearnConfig:
             pool = task.pool_for(self.faults) if hasattr(task, "pool_for") else task.default_pool
             object.__setattr__(self, "pool", pool)
         _check(self, task)
+        object.__setattr__(
+            self, "initial_trees", initial_tree_texts(self.initial_trees, task, self.pool, self.population)
+        )
 
     def load_task(self) -> Task:
         """The task object this configuration learns for."""
@@ -114,8 +121,20 @@ class LearnConfig:
     def n_elites(self) -> int:
         return int(round(self.elite_fraction * self.population))
 
+    @property
+    def initial_genomes(self) -> list[Tree]:
+        """The initial trees as token tuples, in order."""
+        return [tuple(text.split()) for text in self.initial_trees]
+
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        """Plain values, as ``config.toml`` and checkpoints hold them. ``initial_trees`` is
+        left out when empty, so that a run without initial trees writes the configuration
+        that folders written before the field existed hold (and those folders resume)."""
+        values = asdict(self)
+        trees = values.pop("initial_trees")
+        if trees:
+            values["initial_trees"] = list(trees)
+        return values
 
 
 _INT_FIELDS = {f.name for f in fields(LearnConfig) if f.type in ("int", int)}

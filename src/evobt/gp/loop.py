@@ -53,12 +53,13 @@ class Evolution:
         self.refuses_scored = config.fresh_offspring
 
     def start(self, clock: Clock) -> SearchState:
-        """Generation 0: distinct random trees of the initial length, each scored once."""
+        """Generation 0: the configuration's initial trees, then distinct random trees of
+        the initial length up to the population size, each scored once."""
         rng = RandomStream(mix64(self.config.seed ^ GP_STREAM_SALT))
         ops = make_operators(self.config, self.conditions, self.actions, rng)
-        population: list[Tree] = []
-        seen: set[Tree] = set()
-        for _ in range(self.config.population):
+        population = self.config.initial_genomes
+        seen = set(population)
+        for _ in range(self.config.population - len(population)):
             for _ in range(MAX_ATTEMPTS):
                 tree = ops.random_tree(self.config.initial_length)
                 if tree not in seen:

@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import math
 import statistics
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -133,10 +133,19 @@ class RacingSearch:
     # ----- generations -----
 
     def start(self, clock: Clock) -> SearchState:
-        """Generation 0: every island from distinct random trees, raced from the start."""
+        """Generation 0: every island holds the configuration's initial trees and distinct
+        random trees up to the population size, all raced from the start.
+
+        Each island gets all the initial trees, so every line of search starts from them;
+        restarts (:meth:`_restart`) draw random trees only, so an island that gave up on a
+        plateau does not go back to the start it left.
+        """
         rng = RandomStream(mix64(self.config.seed ^ RACING_STREAM_SALT))
         cache = FitnessCache(self.scorer, reevaluate=False)
-        islands = [Island(self._random_trees(rng, cache), [], -math.inf, 0) for _ in range(self.config.islands)]
+        initial = self.config.initial_genomes
+        islands = [
+            Island(self._random_trees(rng, cache, initial), [], -math.inf, 0) for _ in range(self.config.islands)
+        ]
         cache.resolve()
         for island in islands:
             island.fitness = self._scores(island.trees, cache)
@@ -193,12 +202,13 @@ class RacingSearch:
     def finished(self, state: SearchState) -> bool:
         return reached_end(self.config, state)
 
-    def _random_trees(self, rng: RandomStream, cache: FitnessCache) -> list[Tree]:
-        """Distinct random trees never scored before, each scheduled for its first race."""
+    def _random_trees(self, rng: RandomStream, cache: FitnessCache, initial: Sequence[Tree] = ()) -> list[Tree]:
+        """``initial``, then distinct random trees never scored before up to the population
+        size, each scheduled for its first race."""
         self.operators.rng = rng
-        trees: list[Tree] = []
-        chosen: set[Tree] = set()
-        for _ in range(self.config.population):
+        trees = list(initial)
+        chosen = set(trees)
+        for _ in range(self.config.population - len(trees)):
             for _ in range(MAX_ATTEMPTS):
                 tree = self.operators.random_tree(self.config.initial_length)
                 if tree not in chosen and tree not in cache.counts:

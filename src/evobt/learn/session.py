@@ -3,14 +3,15 @@
 Run folder layout::
 
     config.toml      the full effective configuration (reusable with --config)
-    meta.json        seed, versions, start and end times, status
+    meta.json        seed, versions, start and end times, status, where initial trees came from
     log.csv          one row per generation
     history.tsv      the best tree each time it changes: generation, episodes, tree
     best.json        the best tree of the last population
     curve.png        best fitness against episodes
     tree.png         a picture of the best tree
     final.json       the best tree re-scored on fresh episodes, with a 95 % interval
-    checkpoint/      snapshot(s) and, while the run is unfinished, genomes.bin, for --resume
+    checkpoint/      snapshot(s) and, while the run is unfinished, genomes.bin, for --resume; the
+                     newest names the trees the search holds (read by ``--init DIR``)
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -140,10 +141,15 @@ class LearningSession:
     def _clock(self) -> float:
         return self._wall_before + time.monotonic() - self._started
 
-    def start_new(self) -> SearchState:
+    def start_new(self, init_sources: Sequence[str] = ()) -> SearchState:
+        """Generation 0 in a fresh folder; ``init_sources`` (where the configuration's
+        initial trees came from) goes into ``meta.json`` as a record only."""
         self.folder.create()
         atomic_write_text(self.folder.config, tomli_w.dumps(self.config.to_dict()))
-        self.folder.write_meta(self._meta("running"))
+        meta = self._meta("running")
+        if init_sources:
+            meta["init_sources"] = list(init_sources)
+        self.folder.write_meta(meta)
         for stale in (checkpoint.GENOMES, checkpoint.CURRENT, checkpoint.PREVIOUS):
             (self.folder.checkpoints / stale).unlink(missing_ok=True)
         atomic_write_text(self.folder.log, LOG_HEADER)
@@ -375,8 +381,13 @@ def learn(
     quiet: bool = False,
     checkpoint_generations: int = 100,
     checkpoint_seconds: float = 10.0,
+    init_sources: Sequence[str] = (),
 ) -> RunResult:
-    """Run a new learning run into ``out`` (refused if it already holds a run, or another process writes there)."""
+    """Run a new learning run into ``out`` (refused if it already holds a run, or another process writes there).
+
+    Generation 0 starts from ``config.initial_trees``; ``init_sources`` says in ``meta.json``
+    where they came from.
+    """
     folder = RunFolder(out or default_folder(config))
     session = LearningSession(
         config, folder, engine=engine, quiet=quiet,
@@ -385,7 +396,7 @@ def learn(
     with folder_lock(folder.path):
         if folder.holds_run():
             raise EvobtError(f"{folder.path} already holds a run; continue it with --resume {folder.path}")
-        return session.run(session.start_new())
+        return session.run(session.start_new(init_sources))
 
 
 def resume(
