@@ -22,6 +22,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("genome",),
     ("engine",),
     ("tasks",),
+    ("plan",),
     ("gp",),
     ("fast",),
     ("evaluate",),

@@ -163,6 +163,21 @@ def test_racing_puts_the_trees_on_every_island_and_restarts_draw_random_trees_on
     assert not initial & set(islands[1].trees) and len(islands[1].trees) == config.population
 
 
+RACING_BEFORE_INIT = [
+    # log.csv of the racing search, stoch3, seed 5, recorded before initial trees existed
+    ["0", "600", "-788.1940587606312", "-2506.1415329483843", "4"],
+    ["1", "2510", "-787.1940587606312", "-943.9673229513573", "2"],
+    ["2", "4340", "-787.1940587606312", "-800.2416428361574", "2"],
+    ["3", "6120", "-787.1947080876607", "-788.6374640486025", "2"],
+    ["4", "7765", "-787.1953215455795", "-791.6593576595634", "2"],
+]
+
+
+def test_without_initial_trees_the_racing_search_draws_as_before(tmp_path: Path) -> None:
+    learn(make_config({"faults": "stoch3", "seed": 5, "generations": 5}), tmp_path / "run", quiet=True)
+    assert log_rows(tmp_path / "run") == RACING_BEFORE_INIT
+
+
 def test_without_initial_trees_the_configuration_is_written_as_before() -> None:
     config = make_config({})
     assert config.initial_trees == () and "initial_trees" not in config.to_dict()

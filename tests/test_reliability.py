@@ -62,15 +62,18 @@ def test_random_bytes_never_crash_the_file_readers(tmp_path: Path, data: bytes) 
     assert_clean(*run_cli("import", str(path)))
     assert_clean(*run_cli("learn", "--config", str(path), "--generations", "1", "--out", str(tmp_path / "never")))
     assert not (tmp_path / "never").exists() or (tmp_path / "never" / "config.toml").exists()
+    assert_clean(*run_cli("learn", "--init", str(path), "--generations", "1", "--out", str(tmp_path / "init")))
+    assert not (tmp_path / "init").exists() or (tmp_path / "init" / "config.toml").exists()
 
 
 CONFIG_VALUES = st.one_of(
     st.integers(-10, 10**6), st.floats(allow_nan=True), st.text(max_size=8), st.booleans(),
-    st.lists(st.integers(), max_size=2),
+    st.lists(st.integers(), max_size=2), st.lists(st.sampled_from(["f( up down )", "up", "s( s( up ) )", "[", "x"])),
 )
 CONFIG_KEYS = st.sampled_from(
     ["scenario", "faults", "pool", "delta", "seed", "generations", "population", "p_add", "p_delete", "p_change",
-     "crossover_fraction", "mutation_fraction", "elite_fraction", "preset", "task", "reevaluate", "bogus_key"]
+     "crossover_fraction", "mutation_fraction", "elite_fraction", "preset", "task", "reevaluate", "initial_trees",
+     "bogus_key"]
 )
 
 
