@@ -47,7 +47,8 @@ def register(commands: argparse._SubParsersAction) -> None:
         metavar="SOURCE",
         help="trees that join generation 0 (repeatable; random trees fill the rest): 'plan' (the planner's "
         "tree), a tree in text or JSON form, a file of trees (one a line), or a run folder (its last "
-        "population, best first, at most --population trees); config.toml records the trees",
+        "population, best first, as many as there is room for); config.toml records the trees, which "
+        "replace those of --config",
     )
     parser.add_argument("--config", type=Path, help="a TOML configuration (flags override it)")
     parser.add_argument("--out", type=Path, help="run folder (default runs/scenarioS-FAULTS-seedN or runs/TASK-...)")
