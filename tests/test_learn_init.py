@@ -108,6 +108,19 @@ def test_a_tree_in_text_or_json_form_joins_generation_0(tmp_path: Path, form: st
     assert recorded_trees(tmp_path / "run") == [FIG1]
 
 
+@pytest.mark.parametrize("scenario", ["1", "3"])
+def test_the_planned_tree_joins_generation_0(tmp_path: Path, scenario: str) -> None:
+    from evobt.plan import make_plan
+    from evobt.tasks.pickplace.task import PickPlaceTask
+
+    plan = make_plan(PickPlaceTask(int(scenario)), faults="deterministic")
+    learn_cli("--init", "plan", "--scenario", scenario, "--out", str(tmp_path / "run"), *QUICK)
+    planned = make_task_scorer(make_config({"scenario": int(scenario)}).load_task(), "deterministic", 0)
+    values, _ = planned([plan.tree], [0])
+    assert first_best(tmp_path / "run") >= values[0] > RANDOM_FITNESS
+    assert recorded_trees(tmp_path / "run") == [plan.text]
+
+
 def test_a_file_of_trees_joins_generation_0(tmp_path: Path) -> None:
     trees = tmp_path / "trees.txt"
     trees.write_text(f"# two trees, one of them twice\n\n{OTHER}\n   {FIG1_JSON}\n{FIG1}\n")

@@ -19,9 +19,9 @@ from pathlib import Path
 from evobt.cli.tree_file import read_tree_lines
 from evobt.errors import EvobtError, TreeError
 from evobt.genome.forms import tree_to_text
-from evobt.genome.tokens import Tree, Vocabulary
+from evobt.genome.tokens import Vocabulary
 from evobt.gp.config import LearnConfig
-from evobt.gp.initial import initial_tree
+from evobt.gp.initial import initial_tree, planned_tree
 from evobt.learn.population import last_population
 from evobt.tasks.base import Task
 
@@ -55,13 +55,6 @@ def initial_trees(sources: Sequence[str], config: LearnConfig) -> list[str]:
     return list(chosen)
 
 
-def planned_tree(config: LearnConfig) -> Tree:
-    """The planner's tree for the run's task, fault level and pool."""
-    from evobt.plan import make_plan
-
-    return make_plan(config.load_task(), faults=config.faults, pool=config.pool).tree
-
-
 def _checked(where: str, text: str, task: Task, pool: str) -> str:
     try:
         return tree_to_text(initial_tree(text, task, pool))
@@ -72,7 +65,7 @@ def _checked(where: str, text: str, task: Task, pool: str) -> str:
 def _read(source: str, config: LearnConfig, task: Task) -> _Source:
     if source == PLAN:
         try:
-            lines = [("--init plan: ", tree_to_text(planned_tree(config)))]
+            lines = [("--init plan: ", tree_to_text(planned_tree(task, config.faults, config.pool)))]
         except EvobtError as exc:
             raise EvobtError(f"--init plan: {exc}") from None
     else:

@@ -34,3 +34,10 @@ def initial_tree_texts(values: object, task: Task, pool: str, population: int) -
     if len(texts) > population:
         raise EvobtError(f"{len(texts)} initial trees, but the population holds {population}")
     return tuple(texts)
+
+
+def planned_tree(task: Task, faults: str, pool: str) -> Tree:
+    """The planner's tree for a run's task, fault level and pool (``--init plan``)."""
+    from evobt.plan import make_plan  # the planner simulates episodes: only runs that start from a plan load it
+
+    return make_plan(task, faults=faults, pool=pool).tree
