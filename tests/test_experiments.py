@@ -167,6 +167,32 @@ def test_the_search_experiment_compares_both_searches_on_the_same_seeds_and_epis
     assert "matches expert" in summary and "scenario 3, stoch3" in summary
 
 
+def test_the_planning_experiment_sets_the_planner_alone_beside_gp_with_and_without_its_tree(tmp_path: Path) -> None:
+    import csv
+    import tomllib
+
+    from evobt.plan import make_plan
+    from evobt.tasks.pickplace.task import PickPlaceTask
+
+    folder = tmp_path / "planning"
+    result = run_experiment(experiment("planning"), folder, jobs=2, runs=1, generations=10, final_episodes=50,
+                            quiet=True)
+    assert not result.failures
+    planned = make_plan(PickPlaceTask(1), faults="stoch3").text
+    started = tomllib.loads((folder / "plan-racing-s1-stoch3" / "run-1" / "config.toml").read_text())
+    alone = tomllib.loads((folder / "racing-s1-stoch3" / "run-1" / "config.toml").read_text())
+    assert started["initial_trees"] == [planned] and "initial_trees" not in alone
+    with open(folder / "planning.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    methods = {(row["target"], row["method"]) for row in rows}
+    assert ("s1-stoch3", "planner") in methods and ("s3-stoch3", "plan-racing") in methods
+    planner = next(row for row in rows if row["method"] == "planner" and row["target"] == "s1-stoch3")
+    assert planner["tree"] == planned and 0.5 < float(planner["success"]) <= 1.0
+    summary = (folder / "summary.md").read_text()
+    assert "planner alone" in summary and "at expert" in summary
+    assert (folder / "planning-episodes.png").exists() and (folder / "planning-time.png").exists()
+
+
 def test_the_search_experiment_refuses_a_preset(tmp_path: Path) -> None:
     from evobt.errors import EvobtError
 

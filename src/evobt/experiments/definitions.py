@@ -22,6 +22,8 @@ class Condition:
     name: str
     label: str
     overrides: dict[str, Any] = field(default_factory=dict)
+    starts_from_plan: bool = False
+    """Its runs start from the planner's tree for their task, faults and pool (``--init plan``)."""
 
 
 @dataclass(frozen=True)
@@ -41,6 +43,7 @@ class Method:
     name: str
     label: str
     overrides: dict[str, Any]
+    starts_from_plan: bool = False
 
 
 @dataclass(frozen=True)
@@ -56,7 +59,7 @@ class Comparison:
     def conditions(self) -> tuple[Condition, ...]:
         return tuple(
             Condition(f"{method.name}-{target.name}", f"{target.label}, {method.label}",
-                      {**method.overrides, **target.settings})
+                      {**method.overrides, **target.settings}, method.starts_from_plan)
             for target in self.targets
             for method in self.methods
         )
@@ -106,6 +109,19 @@ TARGETS: tuple[Target, ...] = (
 )
 """The seven conditions on which evobt's search is measured against the paper's GP."""
 SEARCHES = Comparison(TARGETS, tuple(Method(preset, preset, {"preset": preset}) for preset in ("paper", "racing")))
+
+
+PLANNING_TARGETS: tuple[Target, ...] = tuple(
+    target for target in TARGETS if target.name in ("s1-stoch3", "s3-deterministic", "s3-stoch3")
+)
+"""Where the planner applies: the paper's scenarios 1 and 3 (scenario 2 has no condition for
+where the cube is, so a plan covers one of its three layouts)."""
+PLANNING = Comparison(
+    PLANNING_TARGETS,
+    (Method("racing", "GP alone", {"preset": "racing"}),
+     Method("plan-racing", "planner + GP", {"preset": "racing"}, starts_from_plan=True)),
+    plans=True,
+)
 
 
 def run_seed(experiment_seed: int, condition: str, index: int) -> int:
@@ -159,6 +175,13 @@ EXPERIMENTS: dict[str, Experiment] = {
         SEARCHES.conditions(),
         threshold=None,
         comparison=SEARCHES,
+    ),
+    "planning": Experiment(
+        "planning",
+        "Planning and learning: the planner alone, GP alone, and GP starting from the planner's tree",
+        PLANNING.conditions(),
+        threshold=None,
+        comparison=PLANNING,
     ),
 }
 

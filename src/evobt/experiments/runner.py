@@ -29,7 +29,9 @@ from evobt.experiments.definitions import Experiment, run_seed
 from evobt.experiments.executors import check_reachable, run_local, run_ray
 from evobt.experiments.report import write_report
 from evobt.experiments.runs import RunOutcome, RunSpec, is_finished
+from evobt.genome.forms import tree_to_text
 from evobt.gp.config import make_config
+from evobt.gp.initial import planned_tree
 from evobt.learn.files import atomic_write_text
 from evobt.learn.lock import folder_lock
 from evobt.learn.session import RunFolder
@@ -54,7 +56,10 @@ def plan(experiment: Experiment, runs: int, base: dict[str, Any], seed: int, fol
         for index in range(1, runs + 1):
             run = seed + index if experiment.compares_searches else run_seed(seed, condition.name, index)
             config = {**base, **condition.overrides, "seed": run}
-            make_config(config)  # refuse a bad configuration before any run starts
+            checked = make_config(config)  # refuse a bad configuration before any run starts
+            if condition.starts_from_plan:
+                planned = planned_tree(checked.load_task(), checked.faults, checked.pool)
+                config["initial_trees"] = [tree_to_text(planned)]
             specs.append(RunSpec(condition.name, index, config, str(folder / condition.name / f"run-{index}")))
     return specs
 
