@@ -304,3 +304,24 @@ def test_plan_errors_are_one_line_and_exit_2(args: tuple[str, ...], problem: str
     result = evobt_cli("plan", *args, cwd=tmp_path)
     assert result.returncode == 2, result.stderr
     assert result.stderr.count("\n") == 1 and problem in result.stderr
+
+
+USER_TASK = """
+from evobt.tasks import ActionRule, PlanningModel
+from test_plan_door import DoorTask
+
+
+class Typo(DoorTask):
+    planning_model = PlanningModel(("through?",), (ActionRule("walk", needs=("door_opn?",), makes_true=("through?",)),))
+"""
+
+
+def test_a_user_task_whose_declarations_name_no_condition_is_refused_in_one_line(tmp_path: Path) -> None:
+    (tmp_path / "test_plan_door.py").write_text(Path(__file__).read_text(encoding="utf-8"), encoding="utf-8")
+    (tmp_path / "typo_task.py").write_text(USER_TASK, encoding="utf-8")
+    result = evobt_cli("plan", "--task", "typo_task:Typo", cwd=tmp_path)
+    assert result.returncode == 2 and result.stderr.count("\n") == 1
+    assert "'door_opn?', neither a condition nor a declared fact" in result.stderr
+    good = evobt_cli("plan", "--task", "test_plan_door:DoorTask", "--pool", "no-key-check", cwd=tmp_path)
+    assert good.returncode == 0
+    assert good.stdout.strip() == "f( through? s( f( door_open? s( fetch_key open_door ) ) walk ) )"
