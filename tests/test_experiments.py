@@ -152,16 +152,14 @@ def test_the_search_experiment_compares_both_searches_on_the_same_seeds_and_epis
     assert not result.failures
     with open(folder / "search.csv", newline="") as handle:
         rows = list(csv.DictReader(handle))
-    assert len(rows) == 14 and {row["method"] for row in rows} == {"paper", "racing"}
+    assert len(rows) == 21 and {row["method"] for row in rows} == {"paper", "racing", "plan-racing"}
     by_target: dict[str, list[dict[str, str]]] = {}
     for row in rows:
         by_target.setdefault(row["target"], []).append(row)
     for pair in by_target.values():
-        paper, racing = sorted(pair, key=lambda row: row["method"])
-        assert paper["seed"] == racing["seed"] == "1"
+        assert {row["seed"] for row in pair} == {"1"}
         # the expert tree is scored on each run's own fresh episodes: the same seed gives the same episodes
-        assert paper["expert_success"] == racing["expert_success"]
-        assert paper["expert_fitness"] == racing["expert_fitness"]
+        assert len({(row["expert_success"], row["expert_fitness"]) for row in pair}) == 1
     assert (folder / "search-episodes.png").stat().st_size > 1000 and (folder / "search-time.png").exists()
     summary = (folder / "summary.md").read_text()
     assert "matches expert" in summary and "scenario 3, stoch3" in summary
@@ -181,7 +179,8 @@ def test_the_planning_experiment_sets_the_planner_alone_beside_gp_with_and_witho
     planned = make_plan(PickPlaceTask(1), faults="stoch3").text
     started = tomllib.loads((folder / "plan-racing-s1-stoch3" / "run-1" / "config.toml").read_text())
     alone = tomllib.loads((folder / "racing-s1-stoch3" / "run-1" / "config.toml").read_text())
-    assert started["initial_trees"] == [planned] and "initial_trees" not in alone
+    assert started["initial_trees"] == [planned] and started["preset"] == "plan-racing"
+    assert "initial_trees" not in alone
     with open(folder / "planning.csv", newline="") as handle:
         rows = list(csv.DictReader(handle))
     methods = {(row["target"], row["method"]) for row in rows}

@@ -121,6 +121,22 @@ def test_the_planned_tree_joins_generation_0(tmp_path: Path, scenario: str) -> N
     assert recorded_trees(tmp_path / "run") == [plan.text]
 
 
+def test_the_plan_racing_preset_starts_from_the_plan_and_records_it(tmp_path: Path) -> None:
+    from evobt.plan import make_plan
+    from evobt.tasks.pickplace.task import PickPlaceTask
+
+    planned = make_plan(PickPlaceTask(3), faults="stoch3").text
+    config = make_config({"preset": "plan-racing", "scenario": 3, "faults": "stoch3"})
+    assert config.initial_trees == (planned,) and config.search == "racing" and config.to_dict()["start_from_plan"]
+    given = make_config({"preset": "plan-racing", "initial_trees": [OTHER]})
+    assert given.initial_trees == (OTHER,)  # trees given are kept, nothing planned
+    assert "start_from_plan" not in make_config({"preset": "racing"}).to_dict()
+    learn_cli("--preset", "plan-racing", "--scenario", "3", "--out", str(tmp_path / "run"), *QUICK)
+    recorded = tomllib.loads((tmp_path / "run" / "config.toml").read_text())
+    assert recorded["initial_trees"] == [make_plan(PickPlaceTask(3), faults="deterministic").text]
+    assert recorded["start_from_plan"] is True
+
+
 def test_a_file_of_trees_joins_generation_0(tmp_path: Path) -> None:
     trees = tmp_path / "trees.txt"
     trees.write_text(f"# two trees, one of them twice\n\n{OTHER}\n   {FIG1_JSON}\n{FIG1}\n")

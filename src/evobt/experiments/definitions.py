@@ -22,8 +22,6 @@ class Condition:
     name: str
     label: str
     overrides: dict[str, Any] = field(default_factory=dict)
-    starts_from_plan: bool = False
-    """Its runs start from the planner's tree for their task, faults and pool (``--init plan``)."""
 
 
 @dataclass(frozen=True)
@@ -43,7 +41,6 @@ class Method:
     name: str
     label: str
     overrides: dict[str, Any]
-    starts_from_plan: bool = False
 
 
 @dataclass(frozen=True)
@@ -59,7 +56,7 @@ class Comparison:
     def conditions(self) -> tuple[Condition, ...]:
         return tuple(
             Condition(f"{method.name}-{target.name}", f"{target.label}, {method.label}",
-                      {**method.overrides, **target.settings}, method.starts_from_plan)
+                      {**method.overrides, **target.settings})
             for target in self.targets
             for method in self.methods
         )
@@ -108,7 +105,9 @@ TARGETS: tuple[Target, ...] = (
     Target("s3-stoch3", "scenario 3, stoch3", {"scenario": 3, "faults": "stoch3"}, THREE_CUBES),
 )
 """The seven conditions on which evobt's search is measured against the paper's GP."""
-SEARCHES = Comparison(TARGETS, tuple(Method(preset, preset, {"preset": preset}) for preset in ("paper", "racing")))
+SEARCHES = Comparison(
+    TARGETS, tuple(Method(preset, preset, {"preset": preset}) for preset in ("paper", "racing", "plan-racing"))
+)
 
 
 PLANNING_TARGETS: tuple[Target, ...] = tuple(
@@ -119,7 +118,7 @@ where the cube is, so a plan covers one of its three layouts)."""
 PLANNING = Comparison(
     PLANNING_TARGETS,
     (Method("racing", "GP alone", {"preset": "racing"}),
-     Method("plan-racing", "planner + GP", {"preset": "racing"}, starts_from_plan=True)),
+     Method("plan-racing", "planner + GP", {"preset": "plan-racing"})),
     plans=True,
 )
 

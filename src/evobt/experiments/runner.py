@@ -29,9 +29,7 @@ from evobt.experiments.definitions import Experiment, run_seed
 from evobt.experiments.executors import check_reachable, run_local, run_ray
 from evobt.experiments.report import write_report
 from evobt.experiments.runs import RunOutcome, RunSpec, is_finished
-from evobt.genome.forms import tree_to_text
 from evobt.gp.config import make_config
-from evobt.gp.initial import planned_tree
 from evobt.learn.files import atomic_write_text
 from evobt.learn.lock import folder_lock
 from evobt.learn.session import RunFolder
@@ -56,10 +54,7 @@ def plan(experiment: Experiment, runs: int, base: dict[str, Any], seed: int, fol
         for index in range(1, runs + 1):
             run = seed + index if experiment.compares_searches else run_seed(seed, condition.name, index)
             config = {**base, **condition.overrides, "seed": run}
-            checked = make_config(config)  # refuse a bad configuration before any run starts
-            if condition.starts_from_plan:
-                planned = planned_tree(checked.load_task(), checked.faults, checked.pool)
-                config["initial_trees"] = [tree_to_text(planned)]
+            make_config(config)  # refuse a bad configuration before any run starts
             specs.append(RunSpec(condition.name, index, config, str(folder / condition.name / f"run-{index}")))
     return specs
 

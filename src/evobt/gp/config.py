@@ -1,8 +1,10 @@
 """The configuration of a learning run: task, GP parameters, budget, seed.
 
-Defaults are the paper's Table I. The preset ``authors-code`` switches to the variant of
-the authors' main script (4 offspring per mutation parent; mutation 50 % add, 20 %
-delete, 30 % change). A configuration is plain data: it is written to ``config.toml``
+Defaults are the paper's Table I. Presets: ``racing`` (evobt's search, the default),
+``plan-racing`` (the racing search starting from the planner's tree, for tasks that
+declare preconditions and effects), ``paper`` (the paper's GP) and ``authors-code`` (the
+variant of the authors' main script: 4 offspring per mutation parent; mutation 50 % add,
+20 % delete, 30 % change). A configuration is plain data: it is written to ``config.toml``
 in the run folder and can be read back with ``--config``.
 """
 
@@ -17,8 +19,9 @@ from pathlib import Path
 from typing import Any
 
 from evobt.errors import EvobtError
+from evobt.genome.forms import tree_to_text
 from evobt.genome.tokens import Tree
-from evobt.gp.initial import initial_tree_texts
+from evobt.gp.initial import initial_tree_texts, planned_tree
 from evobt.rng import MAX_SEED
 from evobt.tasks.base import Task, noise_free
 from evobt.tasks.pickplace.task import PickPlaceTask
@@ -32,6 +35,7 @@ PRESETS: dict[str, dict[str, Any]] = {
     "paper": {"search": "paper-gp"},
     "authors-code": {"search": "paper-gp", "mutation_offspring": 4, "p_add": 0.5, "p_delete": 0.2, "p_change": 0.3},
 }
+PRESETS["plan-racing"] = {**PRESETS["racing"], "start_from_plan": True}
 DEFAULT_PRESET = "racing"
 SEARCH_NAMES = ("racing", "paper-gp")
 
@@ -80,6 +84,9 @@ class LearnConfig:
     simplify: bool = True
     # trees that join generation 0 (text forms, distinct); random trees fill the rest
     initial_trees: tuple[str, ...] = ()
+    # with no initial trees given: start from the planner's tree when the task declares
+    # preconditions and effects (the tree is then recorded in initial_trees)
+    start_from_plan: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.task, str) or not self.task:
@@ -91,6 +98,8 @@ class LearnConfig:
             pool = task.pool_for(self.faults) if hasattr(task, "pool_for") else task.default_pool
             object.__setattr__(self, "pool", pool)
         _check(self, task)
+        if self.start_from_plan and not self.initial_trees and getattr(task, "planning_model", None) is not None:
+            object.__setattr__(self, "initial_trees", (tree_to_text(planned_tree(task, self.faults, self.pool)),))
         object.__setattr__(
             self, "initial_trees", initial_tree_texts(self.initial_trees, task, self.pool, self.population)
         )
@@ -134,6 +143,8 @@ class LearnConfig:
         trees = values.pop("initial_trees")
         if trees:
             values["initial_trees"] = list(trees)
+        if not values["start_from_plan"]:
+            del values["start_from_plan"]
         return values
 
 
@@ -180,7 +191,7 @@ def _check(config: LearnConfig, task: Task) -> None:
         ):
             raise EvobtError(f"{name} must be a finite number, not {value!r}")
         object.__setattr__(config, name, float(value))
-    for name in ("reevaluate", "fresh_offspring", "simplify"):
+    for name in ("reevaluate", "fresh_offspring", "simplify", "start_from_plan"):
         if not isinstance(getattr(config, name), bool):
             raise EvobtError(f"{name} must be true or false")
     for name in ("faults", "pool", "preset", "search"):
