@@ -18,12 +18,15 @@ from evobt.learn.session import final_episode_seed
 from evobt.rng import RandomStream
 from evobt.tasks import load_task
 from evobt.tasks.bricks import SOLVED_TREE, BricksTask
-from evobt.tasks.bricks.behaviors import VOCABULARY, make_behavior
+from evobt.tasks.bricks.behaviors import BrickLeaves
 from evobt.tasks.bricks.task import brick_fitness
-from evobt.tasks.bricks.world import GOAL, HELD, TABLE, BrickFaults, BrickWorld
+from evobt.tasks.bricks.world import GOAL, HELD, TABLE, TOWER, BrickFaults, BrickWorld
 
 PACKAGE = Path(evobt.__file__).parent / "tasks" / "bricks"
-PUBLIC = ("evobt.engine", "evobt.genome", "evobt.rng", "evobt.errors", "evobt.tasks.base", "evobt.tasks.bricks")
+PUBLIC = ("evobt.engine", "evobt.genome", "evobt.rng", "evobt.errors", "evobt.tasks.base", "evobt.tasks.planning",
+          "evobt.tasks.bricks")
+LEAVES = BrickLeaves(TOWER)
+VOCABULARY, make_behavior = LEAVES.vocabulary, LEAVES.make_behavior
 
 
 def world(pick_fail: float = 0.0, slip: float = 0.0, seed: int = 0) -> BrickWorld:
@@ -98,7 +101,22 @@ def test_every_leaf_has_a_behavior_and_conditions_answer_at_once() -> None:
         behavior.initialise()
         status = behavior.update()
         assert status in (Status.SUCCESS, Status.FAILURE) if token.endswith("?") else status == Status.RUNNING
-    assert len(VOCABULARY.conditions) == 11 and len(VOCABULARY.actions) == 8
+    assert len(VOCABULARY.conditions) == 22 and len(VOCABULARY.actions) == 8
+
+
+def test_the_planning_conditions_say_what_is_held_clear_and_free() -> None:
+    w = world()
+    w.where.update(blue="red", green=HELD)
+
+    def answers(*tokens: str) -> list[bool]:
+        return [make_behavior(token, w).update() == Status.SUCCESS for token in tokens]
+
+    assert answers("holding_green?", "holding_blue?", "hand_empty?", "holding?") == [True, False, False, True]
+    assert answers("blue_clear?", "green_clear?", "red_clear?", "goal_free?") == [True, False, False, True]
+    assert answers("red_on_table?", "blue_on_table?", "green_on_table?") == [True, False, False]
+    checks = [make_behavior(token, w) for token in ("hand_empty?", "red_clear?", "goal_free?", "green_on_table?")]
+    assert w.put_down() and w.pick("blue") and w.place(GOAL)
+    assert [check.update() == Status.SUCCESS for check in checks] == [True, True, False, True], "read afresh"
 
 
 def test_fitness_gives_credit_along_the_way() -> None:
@@ -121,6 +139,11 @@ def test_pools_are_data_and_nest() -> None:
     task = BricksTask()
     necessary, distractors = task.pools["necessary"].leaves, task.pools["distractors"].leaves
     assert set(necessary) < set(distractors) and len(distractors) - len(necessary) == 9
+    planning = task.pools["planning"].vocabulary
+    assert set(necessary) < set(planning.leaves) and planning.actions == task.pools["necessary"].vocabulary.actions
+    assert set(planning.conditions) - set(necessary) == {
+        "holding_blue?", "holding_green?", "holding_red?", "hand_empty?", "blue_clear?", "green_clear?", "red_clear?",
+        "goal_free?", "blue_on_table?", "green_on_table?", "red_on_table?"}
     assert evobt.check_task(task) == []
 
 

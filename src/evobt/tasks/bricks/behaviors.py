@@ -1,10 +1,15 @@
-"""The leaves of the brick task, bound to a :class:`BrickWorld`.
+"""The leaves of a brick task, named for the bricks of its tower and bound to a :class:`BrickWorld`.
 
-Conditions read the world afresh at every tick. Actions take two ticks, like the
-paper's: ticked while not RUNNING, an action first forgets its last result if its
-*reset rule* holds; with nothing remembered it starts (RUNNING), on the next tick it
-performs its transition and remembers the result, and after that it repeats the
-result without acting until its reset rule forgets it. The reset rules:
+Conditions read the world afresh at every tick: where a brick is (``<brick>_at_goal?``,
+``<top>_on_<bottom>?``, ``<brick>_on_table?``, ``holding_<brick>?``), whether a brick is
+clear (``<brick>_clear?``), the hand (``holding?``, ``hand_empty?``), the goal spot
+(``goal_free?``) and the whole tower (``tower_done?``).
+
+Actions take two ticks, like the paper's: ticked while not RUNNING, an action first
+forgets its last result if its *reset rule* holds; with nothing remembered it starts
+(RUNNING), on the next tick it performs its transition and remembers the result, and
+after that it repeats the result without acting until its reset rule forgets it. The
+reset rules:
 
 - ``pick_<brick>``: that brick is not held (so a failed grasp is retried, and so is a
   brick that was put somewhere and must be picked again);
@@ -21,7 +26,34 @@ from collections.abc import Callable
 from evobt.engine.leaves import Condition
 from evobt.engine.status import Status
 from evobt.genome.tokens import Vocabulary
-from evobt.tasks.bricks.world import BRICKS, GOAL, HELD, TOWER, BrickWorld
+from evobt.tasks.bricks.world import GOAL, HELD, TABLE, BrickWorld
+
+TOWER_DONE, HOLDING, HAND_EMPTY, GOAL_FREE = "tower_done?", "holding?", "hand_empty?", "goal_free?"
+PUT_DOWN = "put_down"
+
+
+def located(brick: str, place: str) -> str:
+    """The condition that ``brick`` is at ``place`` (the goal, the table, held, or on a brick)."""
+    if place == GOAL:
+        return f"{brick}_at_goal?"
+    if place == TABLE:
+        return f"{brick}_on_table?"
+    if place == HELD:
+        return f"holding_{brick}?"
+    return f"{brick}_on_{place}?"
+
+
+def clear(brick: str) -> str:
+    return f"{brick}_clear?"
+
+
+def pick(brick: str) -> str:
+    return f"pick_{brick}"
+
+
+def place_on(target: str) -> str:
+    """The action that places the held brick at ``target`` (the goal or a brick)."""
+    return "place_at_goal" if target == GOAL else f"place_on_{target}"
 
 
 class TwoTickAction:
@@ -46,45 +78,64 @@ class TwoTickAction:
         return self.memory
 
 
-ON = {f"{top}_on_{bottom}?": (top, bottom) for top in BRICKS for bottom in BRICKS if top != bottom}
-AT_GOAL = {f"{brick}_at_goal?": brick for brick in BRICKS}
-PICK = {f"pick_{brick}": brick for brick in BRICKS}
-PLACE = {"place_at_goal": GOAL, **{f"place_on_{brick}": brick for brick in BRICKS}}
+class BrickLeaves:
+    """Every leaf of a brick task over the bricks of ``tower``, and a behavior for each.
 
-VOCABULARY = Vocabulary(
-    ("tower_done?", "holding?", *AT_GOAL, *ON),
-    (*PICK, *PLACE, "put_down"),
-)
-"""Every leaf of the task: 11 conditions and 8 actions."""
+    Its conditions, in order: ``tower_done?``, ``holding?``, ``<brick>_at_goal?``,
+    ``<top>_on_<bottom>?``, ``holding_<brick>?``, ``hand_empty?``, ``<brick>_clear?``,
+    ``goal_free?``, ``<brick>_on_table?``; its actions: ``pick_<brick>``,
+    ``place_at_goal``, ``place_on_<brick>``, ``put_down``. The first leaves of each kind
+    are the three-brick task's original vocabulary, in its original order.
+    """
 
+    def __init__(self, tower: tuple[str, ...]) -> None:
+        self.tower = tower
+        at_goal = [(brick, GOAL) for brick in tower]
+        on_bricks = [(top, bottom) for top in tower for bottom in tower if top != bottom]
+        held = [(brick, HELD) for brick in tower]
+        on_table = [(brick, TABLE) for brick in tower]
+        self.places = {located(brick, place): (brick, place) for brick, place in at_goal + on_bricks + held + on_table}
+        self.clear = {clear(brick): brick for brick in tower}
+        self.pick = {pick(brick): brick for brick in tower}
+        self.place = {place_on(target): target for target in (GOAL, *tower)}
+        conditions = (
+            TOWER_DONE, HOLDING, *(located(*spot) for spot in at_goal + on_bricks + held),
+            HAND_EMPTY, *self.clear, GOAL_FREE, *(located(*spot) for spot in on_table),
+        )
+        self.vocabulary = Vocabulary(conditions, (*self.pick, *self.place, PUT_DOWN))
 
-def _question(token: str, world: BrickWorld) -> Callable[[], bool]:
-    where = world.where
-    if token == "tower_done?":
-        return lambda: world.tower_height() == len(TOWER)
-    if token == "holding?":
-        return lambda: world.held is not None
-    if token in AT_GOAL:
-        brick = AT_GOAL[token]
-        return lambda: where[brick] == GOAL
-    top, bottom = ON[token]
-    return lambda: where[top] == bottom
+    def _question(self, token: str, world: BrickWorld) -> Callable[[], bool]:
+        if token in self.places:
+            brick, place = self.places[token]
+            where = world.where
+            return lambda: where[brick] == place
+        if token in self.clear:
+            brick = self.clear[token]
+            return lambda: world.clear(brick)
+        if token == TOWER_DONE:
+            return world.tower_done
+        if token == HOLDING:
+            return lambda: world.held is not None
+        if token == HAND_EMPTY:
+            return lambda: world.held is None
+        if token == GOAL_FREE:
+            return world.goal_free
+        raise KeyError(token)
 
+    def make_behavior(self, token: str, world: BrickWorld) -> Condition | TwoTickAction:
+        """A fresh behavior for one leaf of the vocabulary (others are a KeyError)."""
+        if token.endswith("?"):
+            return Condition(self._question(token, world))
 
-def make_behavior(token: str, world: BrickWorld) -> Condition | TwoTickAction:
-    """A fresh behavior for one leaf of :data:`VOCABULARY` (others are a KeyError)."""
-    if token.endswith("?"):
-        return Condition(_question(token, world))
+        def holding() -> bool:
+            return world.held is not None
 
-    def holding() -> bool:
-        return world.held is not None
-
-    if token in PICK:
-        brick = PICK[token]
-        return TwoTickAction(lambda: world.where[brick] != HELD, lambda: world.pick(brick))
-    if token in PLACE:
-        target = PLACE[token]
-        return TwoTickAction(holding, lambda: world.place(target))
-    if token == "put_down":
-        return TwoTickAction(holding, world.put_down)
-    raise KeyError(token)
+        if token in self.pick:
+            brick = self.pick[token]
+            return TwoTickAction(lambda: world.where[brick] != HELD, lambda: world.pick(brick))
+        if token in self.place:
+            target = self.place[token]
+            return TwoTickAction(holding, lambda: world.place(target))
+        if token == PUT_DOWN:
+            return TwoTickAction(holding, world.put_down)
+        raise KeyError(token)

@@ -1,13 +1,17 @@
-"""The brick world: three bricks, a table, a goal spot and a gripper, as plain state.
+"""The brick world: the bricks of a tower, a table, a goal spot and a gripper, as plain state.
 
-Every brick is somewhere: ``TABLE`` (its own spot on the table, where it starts),
-``GOAL`` (standing on the goal spot), on top of another brick (that brick's name), or
-``HELD`` in the gripper. A brick is *clear* when nothing stands on it and it is not held.
+Every brick is somewhere: ``TABLE`` (its own spot on the table), ``GOAL`` (standing on
+the goal spot), on top of another brick (that brick's name), or ``HELD`` in the gripper.
+A brick is *clear* when nothing stands on it and it is not held.
+
+An episode starts with every brick on its table spot, unless the level is *cluttered*:
+then one brick, drawn from the episode's stream, starts on the goal spot or on another
+brick, drawn too (two draws, before any action).
 
 Transitions return whether they succeeded and add their duration to ``time``. A
 transition whose preconditions do not hold fails at once, draws nothing and takes
 ``REFUSED_TIME``. Otherwise it draws exactly one number ``p`` from the episode's stream
-(only at a level with that fault; a deterministic level draws nothing):
+(only at a level with that fault; a level without it draws nothing):
 
 - pick a clear brick with an empty gripper: fails when ``p < pick_fail`` (the brick
   stays where it was), else the brick is held;
@@ -23,9 +27,8 @@ from dataclasses import dataclass, field
 
 from evobt.rng import RandomStream
 
-BRICKS = ("blue", "green", "red")
 TOWER = ("blue", "green", "red")
-"""The tower, bottom first: blue on the goal spot, green on blue, red on green."""
+"""The three-brick tower, bottom first: blue on the goal spot, green on blue, red on green."""
 
 TABLE, GOAL, HELD = "table", "goal", "held"
 PICK_TIME, PLACE_TIME, REFUSED_TIME = 4.0, 3.0, 1.0
@@ -33,22 +36,44 @@ PICK_TIME, PLACE_TIME, REFUSED_TIME = 4.0, 3.0, 1.0
 
 @dataclass(frozen=True)
 class BrickFaults:
-    """How often a grasp fails and how often a placed brick slips off."""
+    """How often a grasp fails, how often a placed brick slips off, and whether the
+    episode starts with a brick out of place."""
 
     pick_fail: float = 0.0
     slip: float = 0.0
+    cluttered: bool = False
 
     @property
     def noise_free(self) -> bool:
-        return self.pick_fail == 0.0 and self.slip == 0.0
+        """Every episode is the same: no faults and the nominal start."""
+        return self.pick_fail == 0.0 and self.slip == 0.0 and not self.cluttered
+
+
+def support(tower: tuple[str, ...], brick: str) -> str:
+    """Where ``brick`` stands in the finished tower: the goal spot or the brick below it."""
+    index = tower.index(brick)
+    return tower[index - 1] if index else GOAL
 
 
 @dataclass
 class BrickWorld:
+    """The state of one episode; ``where`` given empty means the level's start."""
+
     faults: BrickFaults
     stream: RandomStream
-    where: dict[str, str] = field(default_factory=lambda: {brick: TABLE for brick in BRICKS})
+    tower: tuple[str, ...] = TOWER
+    where: dict[str, str] = field(default_factory=dict)
     time: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not self.where:
+            self.where = dict.fromkeys(self.tower, TABLE)
+            if self.faults.cluttered:
+                self._misplace_one()
+
+    def _misplace_one(self) -> None:
+        brick = self.stream.choice(self.tower)
+        self.where[brick] = self.stream.choice((GOAL, *(other for other in self.tower if other != brick)))
 
     # ----- what holds -----
 
@@ -68,11 +93,14 @@ class BrickWorld:
     def tower_height(self) -> int:
         """How many bricks of the tower stand in place, counted from the bottom."""
         below = GOAL
-        for height, brick in enumerate(TOWER):
+        for height, brick in enumerate(self.tower):
             if self.where[brick] != below:
                 return height
             below = brick
-        return len(TOWER)
+        return len(self.tower)
+
+    def tower_done(self) -> bool:
+        return self.tower_height() == len(self.tower)
 
     # ----- transitions -----
 
