@@ -15,13 +15,14 @@ import evobt
 from evobt.engine import Status
 from evobt.rng import RandomStream
 from evobt.tasks import PlanningModel, planning_model_from_toml
-from evobt.tasks.bricks import BricksTask
+from evobt.tasks.bricks import BricksTask, ClutteredBricksTask
 from evobt.tasks.bricks.declarations import planning_model
 from evobt.tasks.bricks.world import GOAL, HELD, TABLE, BrickFaults, BrickWorld
 
 PLANNING_FILE = Path(evobt.__file__).parent / "tasks" / "bricks" / "planning.toml"
 
-TASKS = [BricksTask()]
+TASKS = [BricksTask(), ClutteredBricksTask()]
+
 
 def states(tower: tuple[str, ...]) -> Iterator[dict[str, str]]:
     """Every state the bricks can be in: at most one held, one on the goal spot, one on a
@@ -104,6 +105,7 @@ def test_the_bricks_planning_file_holds_the_generic_rules() -> None:
     task = BricksTask()
     assert task.planning_model == planning_model(task.tower)
     assert task.planning_model.goal == ("blue_at_goal?", "green_on_blue?", "red_on_green?")
+    assert ClutteredBricksTask().planning_model == planning_model(("blue", "green", "red", "yellow"))
 
 
 def test_a_rule_that_leaves_out_an_effect_is_found() -> None:
