@@ -114,6 +114,16 @@ def test_the_robust_example_completes_every_cluttered_start() -> None:
         assert completes(SOLVED_TREE, {**dict.fromkeys(TOWER, TABLE), brick: place}), (brick, place)
 
 
+def test_clearing_a_brick_without_a_guard_repeats_for_ever() -> None:
+    """An action sequence run unconditionally before the pick it enables (``pick_green
+    put_down`` before ``pick_blue``) starts over whenever it is ticked anew."""
+    unguarded = NOMINAL_TREE.replace("s( pick_blue place_at_goal )", "s( pick_green put_down pick_blue place_at_goal )")
+    guarded = NOMINAL_TREE.replace("s( pick_blue place_at_goal )",
+                                   "s( f( green_on_table? s( pick_green put_down ) ) pick_blue place_at_goal )")
+    green_on_blue = {**dict.fromkeys(TOWER, TABLE), "green": "blue"}
+    assert not completes(unguarded, green_on_blue) and completes(guarded, green_on_blue)
+
+
 @pytest.mark.parametrize(("level", "robust", "nominal"), [
     ("deterministic", (1.0, 1.0), (1.0, 1.0)),
     ("cluttered", (1.0, 1.0), (0.4, 0.5)),

@@ -16,7 +16,10 @@ reset rules:
 - ``place_at_goal``, ``place_on_<brick>``, ``put_down``: some brick is held.
 
 An action that repeats an old success does not act; that is why a tree needs
-conditions to know which step of the tower it is at.
+conditions to know which step of the tower it is at. And a pick forgets its success as
+soon as its brick is put down, so an unguarded ``s( pick_x put_down )`` picks ``x``
+again every time it is ticked anew: clearing a brick out of the way takes a guard that
+the put-down makes true, ``f( x_on_table? s( pick_x put_down ) )``.
 """
 
 from __future__ import annotations
@@ -84,12 +87,11 @@ class BrickLeaves:
     Its conditions, in order: ``tower_done?``, ``holding?``, ``<brick>_at_goal?``,
     ``<top>_on_<bottom>?``, ``holding_<brick>?``, ``hand_empty?``, ``<brick>_clear?``,
     ``goal_free?``, ``<brick>_on_table?``; its actions: ``pick_<brick>``,
-    ``place_at_goal``, ``place_on_<brick>``, ``put_down``. The first leaves of each kind
-    are the three-brick task's original vocabulary, in its original order.
+    ``place_at_goal``, ``place_on_<brick>``, ``put_down``. The conditions that planning
+    declarations need (from ``holding_<brick>?`` on) come after those of the tower itself.
     """
 
     def __init__(self, tower: tuple[str, ...]) -> None:
-        self.tower = tower
         at_goal = [(brick, GOAL) for brick in tower]
         on_bricks = [(top, bottom) for top in tower for bottom in tower if top != bottom]
         held = [(brick, HELD) for brick in tower]
