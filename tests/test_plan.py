@@ -276,6 +276,47 @@ def test_the_plan_is_made_by_watching_the_simulator() -> None:
     assert tokens_from_text(plan.text) == plan.tree
 
 
+# ----- the brick tasks -----
+
+
+@pytest.mark.parametrize("pool", ["necessary", "planning", "distractors"])
+def test_the_bricks_plan_completes_every_deterministic_episode(pool: str) -> None:
+    from evobt.tasks.registry import load_task
+
+    task = load_task("bricks")
+    plan = make_plan(task, faults="noisy", pool=pool)
+    assert plan.reached and plan.level == "deterministic"
+    assert rule_violations(plan.tree, task.vocabulary, set(task.pools[pool].leaves)) == []
+    assert evobt.evaluate(plan.text, task=task, faults="deterministic", episodes=20).completed_fraction == 1.0
+
+
+def test_a_plan_for_the_tidy_table_is_not_robust_on_the_cluttered_one() -> None:
+    from evobt.tasks.bricks.clutter import SOLVED_TREE
+    from evobt.tasks.registry import load_task
+
+    task = load_task("bricks-clutter")
+    plan = make_plan(task)
+    assert plan.reached
+    nominal = evobt.evaluate(plan.text, task=task, faults="deterministic", episodes=20)
+    noisy = evobt.evaluate(plan.text, task=task, faults="noisy", episodes=400)
+    robust = evobt.evaluate(SOLVED_TREE, task=task, faults="noisy", episodes=400)
+    assert nominal.completed_fraction == 1.0
+    assert noisy.completed_fraction < 0.7 < 0.95 < robust.completed_fraction
+
+
+def test_bricks_learning_starts_from_the_plan(tmp_path: Path) -> None:
+    result = evobt_cli("learn", "--task", "bricks", "--faults", "deterministic", "--init", "plan", "--preset", "paper",
+                       "--generations", "2", "--quiet", "--out", str(tmp_path / "run"))
+    assert result.returncode == 0, result.stderr
+    from evobt.tasks.registry import load_task
+
+    task = load_task("bricks")
+    planned = evobt.evaluate(make_plan(task, faults="deterministic").text, task=task, faults="deterministic",
+                             episodes=1)
+    first = (tmp_path / "run" / "log.csv").read_text().splitlines()[1].split(",")
+    assert float(first[2]) >= planned.fitness_mean > 300
+
+
 # ----- the command -----
 
 

@@ -90,9 +90,12 @@ class _Planner:
         self.checked = set(vocabulary.conditions)
         self.actions = set(vocabulary.actions)
         self.conditions = set(task.vocabulary.conditions)
-        self.preparing = usable_rules(model.rules, self.actions, self.checked)
 
     # ----- the two expansions -----
+
+    def preparing(self, rule: ActionRule) -> list[ActionRule]:
+        """The rules that may bring about ``rule``'s unchecked needs (:mod:`evobt.plan.prepare`)."""
+        return usable_rules(self.model.rules, self.actions, set(rule.needs) & self.checked)
 
     def achiever(self, name: str, wanted_by: ActionRule | None) -> ActionRule:
         """The rule to make condition ``name`` true: of an action in the pool, not needing
@@ -111,7 +114,7 @@ class _Planner:
         for name in rule.needs:
             if name in self.checked and name not in holding:
                 achiever = self.achiever(name, rule)
-                path = shortest_preparation(holding, achiever.needs, self.preparing)
+                path = shortest_preparation(holding, achiever.needs, self.preparing(achiever))
                 if path is None:
                     holding |= set(achiever.needs)
                 for step in [*(path or []), achiever]:
@@ -124,7 +127,7 @@ class _Planner:
         rule = self.achiever(step.token, step.wanted_by)
         checks: list[Node] = [Step(name, wanted_by=rule) for name in rule.needs if name in self.checked]
         action = Step(rule.action, rule=rule)
-        preparation = shortest_preparation(self.expected(state, rule), rule.needs, self.preparing) or []
+        preparation = shortest_preparation(self.expected(state, rule), rule.needs, self.preparing(rule)) or []
         action.prepared = bool(preparation)
         steps: list[Node] = [Step(r.action, rule=r, prepared=True) for r in preparation]
         return Control(FALLBACK, [Step(step.token, wanted_by=step.wanted_by), sequence([*checks, *steps, action])])
@@ -136,10 +139,11 @@ class _Planner:
         if rule is None or step.prepared:
             return f"{step.token!r} still fails in the simulated episode"
         step.prepared = True
-        preparation = shortest_preparation(trace.state, rule.needs, self.preparing)
+        preparing = self.preparing(rule)
+        preparation = shortest_preparation(trace.state, rule.needs, preparing)
         if preparation is None:
             missing = [name for name in rule.needs if name not in trace.state]
-            unmade = [name for name in missing if not any(name in r.makes_true for r in self.preparing)]
+            unmade = [name for name in missing if not any(name in r.makes_true for r in preparing)]
             if unmade:
                 raise PlanError(f"no action in pool {self.pool!r} makes {unmade[0]!r} true "
                                 f"(needed by {step.token!r}), so the goal cannot be reached")

@@ -4,8 +4,8 @@ A need outside the run's pool (or a fact, which no leaf checks) cannot sit in th
 as a condition. When an action fails for want of such needs, the planner puts, right
 before it, the shortest run of actions that makes all of the action's needs true: a
 breadth-first search over the declared rules, from what holds in the simulated world at
-that moment. It uses only rules that make no condition of the pool true: those belong
-in the tree as conditions with their own fallbacks, where the tree can react to them.
+that moment. It uses no rule that makes true a need the tree checks: such a need is a
+condition in the tree, with its own fallback, where the tree can react to it.
 """
 
 from __future__ import annotations
@@ -20,9 +20,9 @@ MAX_PREPARATION = 8
 
 
 def usable_rules(rules: Sequence[ActionRule], actions: Collection[str],
-                 checked: Collection[str]) -> list[ActionRule]:
-    """The rules a preparation may use: of actions in the pool, making no checked condition true."""
-    return [rule for rule in rules if rule.action in actions and not set(rule.makes_true) & set(checked)]
+                 checked_needs: Collection[str]) -> list[ActionRule]:
+    """The rules a preparation may use: of actions in the pool, making none of the checked needs true."""
+    return [rule for rule in rules if rule.action in actions and not set(rule.makes_true) & set(checked_needs)]
 
 
 def shortest_preparation(state: frozenset[str], needs: Collection[str],
