@@ -165,16 +165,30 @@ def test_the_search_experiment_compares_both_searches_on_the_same_seeds_and_epis
     assert "matches expert" in summary and "scenario 3, stoch3" in summary
 
 
-def test_the_planning_experiment_sets_the_planner_alone_beside_gp_with_and_without_its_tree(tmp_path: Path) -> None:
+def test_the_planning_experiment_compares_gp_with_and_without_the_plan_where_the_planner_applies() -> None:
+    names = [condition.name for condition in experiment("planning").conditions]
+    targets = ("s1-stoch3", "s3-deterministic", "s3-stoch3", "bricks-clutter-noisy")
+    assert names == [f"{method}-{target}" for target in targets for method in ("racing", "plan-racing")]
+
+
+def test_a_planning_comparison_sets_the_planner_alone_beside_gp_with_and_without_its_tree(tmp_path: Path) -> None:
     import csv
+    import dataclasses
     import tomllib
 
+    from evobt.experiments.definitions import PLANNING, Target
     from evobt.plan import make_plan
     from evobt.tasks.pickplace.task import PickPlaceTask
 
+    cheap = {"select_candidates": 4, "select_episodes": 50, "confirm_episodes": 50}
+    s1 = next(target for target in PLANNING.targets if target.name == "s1-stoch3")
+    bricks = next(target for target in PLANNING.targets if target.name.startswith("bricks"))
+    targets = (Target(s1.name, s1.label, {**s1.settings, **cheap}, s1.expert),
+               Target(bricks.name, bricks.label, {**bricks.settings, **cheap, "episode_budget": 3000}, bricks.expert))
+    comparison = dataclasses.replace(PLANNING, targets=targets)
+    small = dataclasses.replace(experiment("planning"), conditions=comparison.conditions(), comparison=comparison)
     folder = tmp_path / "planning"
-    result = run_experiment(experiment("planning"), folder, jobs=2, runs=1, generations=10, final_episodes=50,
-                            quiet=True)
+    result = run_experiment(small, folder, jobs=2, runs=1, generations=10, final_episodes=50, quiet=True)
     assert not result.failures
     planned = make_plan(PickPlaceTask(1), faults="stoch3").text
     started = tomllib.loads((folder / "plan-racing-s1-stoch3" / "run-1" / "config.toml").read_text())
@@ -184,11 +198,11 @@ def test_the_planning_experiment_sets_the_planner_alone_beside_gp_with_and_witho
     with open(folder / "planning.csv", newline="") as handle:
         rows = list(csv.DictReader(handle))
     methods = {(row["target"], row["method"]) for row in rows}
-    assert ("s1-stoch3", "planner") in methods and ("s3-stoch3", "plan-racing") in methods
+    assert methods == {(target.name, method) for target in targets for method in ("racing", "plan-racing", "planner")}
     planner = next(row for row in rows if row["method"] == "planner" and row["target"] == "s1-stoch3")
     assert planner["tree"] == planned and 0.5 < float(planner["success"]) <= 1.0
     summary = (folder / "summary.md").read_text()
-    assert "planner alone" in summary and "at expert" in summary
+    assert "planner alone" in summary and "at expert" in summary and "bricks-clutter, noisy" in summary
     assert (folder / "planning-episodes.png").exists() and (folder / "planning-time.png").exists()
 
 

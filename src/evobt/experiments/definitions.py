@@ -14,6 +14,7 @@ from typing import Any
 from evobt.errors import EvobtError
 from evobt.rng import MAX_SEED
 from evobt.tasks.base import Task
+from evobt.tasks.bricks.clutter import SOLVED_TREE as CLUTTER_SOLVED
 from evobt.tasks.pickplace.pools import pool
 
 
@@ -110,11 +111,15 @@ SEARCHES = Comparison(
 )
 
 
-PLANNING_TARGETS: tuple[Target, ...] = tuple(
-    target for target in TARGETS if target.name in ("s1-stoch3", "s3-deterministic", "s3-stoch3")
+BRICKS_CLUTTER_BUDGET = 500_000
+"""Episodes of a bricks-clutter run: its simulator is Python, about 3000 episodes/s."""
+PLANNING_TARGETS: tuple[Target, ...] = (
+    *(target for target in TARGETS if target.name in ("s1-stoch3", "s3-deterministic", "s3-stoch3")),
+    Target("bricks-clutter-noisy", "bricks-clutter, noisy",
+           {"task": "bricks-clutter", "faults": "noisy", "episode_budget": BRICKS_CLUTTER_BUDGET}, CLUTTER_SOLVED),
 )
 """Where the planner applies: the paper's scenarios 1 and 3 (scenario 2 has no condition for
-where the cube is, so a plan covers one of its three layouts)."""
+where the cube is, so a plan covers one of its three layouts), and the cluttered bricks."""
 PLANNING = Comparison(
     PLANNING_TARGETS,
     (Method("racing", "GP alone", {"preset": "racing"}),
