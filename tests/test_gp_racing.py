@@ -56,7 +56,8 @@ def recording_scorer(calls: list[tuple[Tree, int]]):
 
 
 def test_the_default_preset_is_the_racing_search_and_the_paper_presets_stay_the_paper_gp() -> None:
-    assert make_config({}).search == "racing" and make_config({}).preset == "racing"
+    assert make_config({}).search == "racing" and make_config({}).preset == "plan-racing"
+    assert make_config({"preset": "racing"}).search == "racing"
     assert make_config({"preset": "paper"}).search == "paper-gp"
     assert make_config({"preset": "authors-code"}).search == "paper-gp"
     assert make_config({"preset": "paper"}).generations == 8000
@@ -163,8 +164,8 @@ def test_the_same_seed_gives_the_same_run_and_another_seed_another() -> None:
 
 def test_target_fitness_stops_the_run_and_meta_says_why(tmp_path: Path) -> None:
     folder = tmp_path / "run"
-    result = learn(make_config({**QUICK, "faults": "deterministic", "generations": 5000, "target_fitness": -700.0}),
-                   folder, quiet=True)
+    settings = {**QUICK, "preset": "racing", "faults": "deterministic", "generations": 5000, "target_fitness": -700.0}
+    result = learn(make_config(settings), folder, quiet=True)
     meta = json.loads((folder / "meta.json").read_text())
     assert meta["stop_reason"] == "target fitness reached" and meta["search"] == "racing"
     assert result.generations < 4999

@@ -94,7 +94,7 @@ def source_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_without_init_generation_0_is_random(tmp_path: Path) -> None:
-    learn_cli("--out", str(tmp_path / "run"), *QUICK)
+    learn_cli("--preset", "racing", "--out", str(tmp_path / "run"), *QUICK)
     assert first_best(tmp_path / "run") < RANDOM_FITNESS
     assert "initial_trees" not in tomllib.loads((tmp_path / "run" / "config.toml").read_text())
     assert "init_sources" not in json.loads((tmp_path / "run" / "meta.json").read_text())
@@ -203,13 +203,15 @@ RACING_BEFORE_INIT = [
 
 
 def test_without_initial_trees_the_racing_search_draws_as_before(tmp_path: Path) -> None:
-    learn(make_config({"faults": "stoch3", "seed": 5, "generations": 5}), tmp_path / "run", quiet=True)
+    learn(make_config({"preset": "racing", "faults": "stoch3", "seed": 5, "generations": 5}), tmp_path / "run",
+          quiet=True)
     assert log_rows(tmp_path / "run") == RACING_BEFORE_INIT
 
 
 def test_without_initial_trees_the_configuration_is_written_as_before() -> None:
-    config = make_config({})
+    config = make_config({"preset": "racing"})
     assert config.initial_trees == () and "initial_trees" not in config.to_dict()
+    assert "start_from_plan" not in config.to_dict()
     assert make_config({"initial_trees": [OTHER]}).to_dict()["initial_trees"] == [OTHER]
 
 

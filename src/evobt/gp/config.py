@@ -36,7 +36,7 @@ PRESETS: dict[str, dict[str, Any]] = {
     "authors-code": {"search": "paper-gp", "mutation_offspring": 4, "p_add": 0.5, "p_delete": 0.2, "p_change": 0.3},
 }
 PRESETS["plan-racing"] = {**PRESETS["racing"], "start_from_plan": True}
-DEFAULT_PRESET = "racing"
+DEFAULT_PRESET = "plan-racing"
 SEARCH_NAMES = ("racing", "paper-gp")
 
 
