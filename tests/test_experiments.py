@@ -110,9 +110,11 @@ def test_a_failing_run_is_reported_and_the_others_finish(tmp_path: Path) -> None
 
 
 def test_run_seeds_depend_on_condition_and_index_only() -> None:
-    seeds = {run_seed(0, condition.name, index) for e in EXPERIMENTS.values() for condition in e.conditions
-             for index in range(1, 11)}
-    assert len(seeds) == sum(len(e.conditions) for e in EXPERIMENTS.values()) * 10
+    """Comparisons run every method on seeds 1 to N instead, so the same condition of two
+    comparisons (racing-s1-stoch3 of search and of planning) is the same run."""
+    drawn = [e for e in EXPERIMENTS.values() if not e.compares_searches]
+    seeds = {run_seed(0, condition.name, index) for e in drawn for condition in e.conditions for index in range(1, 11)}
+    assert len(seeds) == sum(len(e.conditions) for e in drawn) * 10
     assert run_seed(0, "stoch3", 1) != run_seed(1, "stoch3", 1)
 
 
