@@ -165,16 +165,22 @@ def write_figures(folder: Path, name: str, comparison: Comparison,
     from matplotlib.figure import Figure
 
     methods, labels = _methods(comparison), _labels(comparison)
-    columns = min(4, len(comparison.targets) + 1)
+    panels_wanted = len(comparison.targets) + 1  # the last one holds the legend
+    columns = panels_wanted if panels_wanted <= 5 else 4
     rows = math.ceil((len(comparison.targets) + 1) / columns)
     for axis, figure_name, label in ((0, f"{name}-episodes", "episodes"), (1, f"{name}-time", "wall time (s)")):
-        figure = Figure(figsize=(3.25 * columns, 3.25 * rows), dpi=100)
+        figure = Figure(figsize=(3.25 * columns, 3.25 * rows + 1.0), dpi=100)
         FigureCanvasAgg(figure)
         panels = figure.subplots(rows, columns, squeeze=False)
         for panel, target in zip(panels.flat, comparison.targets, strict=False):
             for preset in methods:
                 runs = by_key.get((target.name, preset), [])
                 if not runs:
+                    continue
+                if preset == PLANNER:  # one tree, made at once: a point, not a curve
+                    x = statistics.median(run.curve[0][axis] for run in runs)
+                    panel.plot([max(x, 1.0) if axis == 0 else x], [statistics.median(run.success for run in runs)],
+                               marker="o", linestyle="none", label=f"{labels[preset]} ({len(runs)} runs)")
                     continue
                 end = max(run.curve[-1][axis] for run in runs)
                 start = max(1.0, min(run.curve[0][axis] for run in runs)) if axis == 0 else 0.0
