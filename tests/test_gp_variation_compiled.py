@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import json
 import random
 import subprocess
@@ -23,6 +22,7 @@ from evobt.learn import learn
 from evobt.rng import RandomStream
 from evobt.tasks.pickplace.pools import pool
 from evobt.tasks.registry import load_task
+from support import log_without_wall
 
 compiled = pytest.importorskip("evobt.fast.variation", reason="the compiled variation is not built")
 CompiledVariation = compiled.CompiledVariation
@@ -248,11 +248,6 @@ def test_a_build_from_other_source_is_not_used(monkeypatch: pytest.MonkeyPatch) 
     monkeypatch.setattr(compiled._c, "SOURCE_SHA256", "0" * 64)
     with pytest.raises(ImportError, match="older source"):
         compiled._check_build()
-
-
-def log_without_wall(folder: Path) -> list[list[str]]:
-    with open(folder / "log.csv", newline="") as handle:
-        return [row[:-1] for row in csv.reader(handle)]
 
 
 @pytest.mark.parametrize("faults", ["stoch3", "deterministic"])

@@ -3,9 +3,6 @@ config.toml, reproduce and resume exactly, and every bad source is one line and 
 
 from __future__ import annotations
 
-import contextlib
-import csv
-import io
 import json
 import os
 import re
@@ -18,7 +15,6 @@ from pathlib import Path
 
 import pytest
 
-from evobt.cli import main
 from evobt.errors import EvobtError
 from evobt.evaluate.scoring import make_task_scorer
 from evobt.gp.config import make_config
@@ -28,6 +24,7 @@ from evobt.gp.searches import make_search
 from evobt.learn import last_population, learn, resume
 from evobt.learn.session import LearningSession, RunFolder
 from evobt.rng import RandomStream
+from support import comparable, log_without_wall, run_cli
 
 FIG1 = "f( task_done? s( localise up f( have_block? s( tuck move_pick0 ) ) down pick move_place place ) )"
 FIG1_JSON = json.dumps(FIG1.split())
@@ -38,17 +35,6 @@ OTHER = "s( localise up )"
 QUICK = ["--faults", "deterministic", "--generations", "5", "--quiet"]
 
 
-def run_cli(*args: str) -> tuple[int, str]:
-    """Run the command in this process; any exception escaping main() fails the test."""
-    stderr = io.StringIO()
-    with contextlib.redirect_stderr(stderr), contextlib.redirect_stdout(io.StringIO()):
-        try:
-            code = main(list(args))
-        except SystemExit as exit_:
-            code = int(exit_.code or 0)
-    return code, stderr.getvalue()
-
-
 def learn_cli(*args: str) -> None:
     code, stderr = run_cli("learn", *args)
     assert code == 0, stderr
@@ -56,8 +42,7 @@ def learn_cli(*args: str) -> None:
 
 def log_rows(folder: Path) -> list[list[str]]:
     """log.csv without its header and wall times."""
-    with open(folder / "log.csv", newline="") as handle:
-        return [row[:-1] for row in csv.reader(handle)][1:]
+    return log_without_wall(folder)[1:]
 
 
 def first_best(folder: Path) -> float:
@@ -66,20 +51,6 @@ def first_best(folder: Path) -> float:
 
 def recorded_trees(folder: Path) -> list[str]:
     return tomllib.loads((folder / "config.toml").read_text())["initial_trees"]
-
-
-def comparable(folder: Path) -> dict[str, object]:
-    """Everything a run folder holds except wall times and meta.json's record of the run."""
-    snapshot = json.loads((folder / "checkpoint" / "checkpoint.json").read_text())["body"]
-    snapshot.pop("wall_s")
-    snapshot.pop("log_bytes")  # the length of log.csv, whose wall_s column varies in width
-    return {
-        "files": sorted(path.name for path in folder.iterdir()),
-        "checkpoints": sorted(path.name for path in (folder / "checkpoint").iterdir()),
-        "log": log_rows(folder),
-        **{name: (folder / name).read_text() for name in ("history.tsv", "best.json", "final.json", "config.toml")},
-        "snapshot": snapshot,
-    }
 
 
 @pytest.fixture(scope="module")

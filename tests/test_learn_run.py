@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import hashlib
 import json
 import os
@@ -19,6 +18,7 @@ from evobt.gp.config import make_config
 from evobt.gp.search import SearchState
 from evobt.learn import learn, resume
 from evobt.learn.session import LearningSession, RunFolder
+from support import comparable, log_without_wall
 
 SEARCHES = {
     "paper": {"preset": "paper", "faults": "stoch3", "generations": 300, "seed": 3, "final_episodes": 50},
@@ -37,29 +37,6 @@ def evobt(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         [sys.executable, "-m", "evobt", *args], capture_output=True, text=True, timeout=timeout, check=False
     )
-
-
-def log_without_wall(folder: Path) -> list[list[str]]:
-    with open(folder / "log.csv", newline="") as handle:
-        return [row[:-1] for row in csv.reader(handle)]
-
-
-def comparable(folder: Path) -> dict[str, object]:
-    """Everything a run folder holds except wall times."""
-    final = json.loads((folder / "final.json").read_text())
-    snapshot = json.loads((folder / "checkpoint" / "checkpoint.json").read_text())["body"]
-    snapshot.pop("wall_s")
-    snapshot.pop("log_bytes")  # the length of log.csv, whose wall_s column varies in width
-    return {
-        "files": sorted(path.name for path in folder.iterdir()),
-        "checkpoints": sorted(path.name for path in (folder / "checkpoint").iterdir()),
-        "log": log_without_wall(folder),
-        "history": (folder / "history.tsv").read_text(),
-        "best": (folder / "best.json").read_text(),
-        "final": final,
-        "config": (folder / "config.toml").read_text(),
-        "snapshot": snapshot,
-    }
 
 
 @pytest.fixture(scope="module", params=sorted(SEARCHES))

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import contextlib
-import io
 import json
 import os
 import resource
@@ -17,25 +16,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from evobt.cli import main
 from evobt.errors import EvobtError
 from evobt.gp.config import make_config
 from evobt.gp.search import SearchState
 from evobt.learn.session import LearningSession, RunFolder
 from evobt.tasks.pickplace.behaviors import VOCABULARY
+from support import run_cli
 
 TOKENS = [*VOCABULARY.leaves, "s(", "f(", ")", "x?", "", "[", "]", '"', "{"]
-
-
-def run_cli(*args: str) -> tuple[int, str]:
-    """Run the command in this process; any exception escaping main() fails the test."""
-    stderr = io.StringIO()
-    with contextlib.redirect_stderr(stderr), contextlib.redirect_stdout(io.StringIO()):
-        try:
-            code = main(list(args))
-        except SystemExit as exit_:
-            code = int(exit_.code or 0)
-    return code, stderr.getvalue()
 
 
 def assert_clean(code: int, stderr: str) -> None:
