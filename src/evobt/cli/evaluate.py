@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from evobt.cli.options import add_seed_option, add_task_options, whole_number
+from evobt.cli.options import add_seed_option, add_task_options, task_from_options, whole_number
 from evobt.cli.tree_file import read_tree_lines
 from evobt.errors import EvobtError, TreeError
 from evobt.evaluate import evaluate_many, get_evaluator
@@ -17,7 +17,6 @@ from evobt.genome.tokens import Tree
 from evobt.tasks.base import Task
 from evobt.tasks.pickplace.pools import pool
 from evobt.tasks.pickplace.task import PickPlaceTask
-from evobt.tasks.registry import load_task
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -73,9 +72,7 @@ def run(args: argparse.Namespace) -> int:
     if args.pool and not args.check:
         raise EvobtError("--pool goes with --check")
     pickplace = args.task == "pickplace"
-    if not pickplace and (args.scenario is not None or args.delta is not None):
-        raise EvobtError("--scenario and --delta are options of the pickplace task only")
-    task = PickPlaceTask() if pickplace else load_task(args.task)
+    task = task_from_options(args)
     sources = read_tree_lines(args.input) if args.input else [("", args.tree)]
     trees = _parse(sources, args, task)
     results = evaluate_many(

@@ -5,8 +5,12 @@ from __future__ import annotations
 import argparse
 import math
 
+from evobt.errors import EvobtError
 from evobt.rng import MAX_SEED
+from evobt.tasks.base import Task
 from evobt.tasks.pickplace.faults import FAULT_LEVELS
+from evobt.tasks.pickplace.task import PickPlaceTask
+from evobt.tasks.registry import load_task
 
 
 def whole_number(low: int, high: int | None = None):
@@ -44,6 +48,15 @@ def add_task_options(parser: argparse.ArgumentParser) -> None:
         help=f"fault level (pickplace: {', '.join(FAULT_LEVELS)}; default deterministic; other tasks: their default)",
     )
     parser.add_argument("--delta", type=non_negative_number, help="pickplace: weight of the failure sum (default 0)")
+
+
+def task_from_options(args: argparse.Namespace) -> Task:
+    """The task of --task, with --scenario and --delta for pickplace (refused for any other)."""
+    if args.task == "pickplace":
+        return PickPlaceTask(args.scenario or 1, args.delta or 0.0)
+    if args.scenario is not None or args.delta is not None:
+        raise EvobtError("--scenario and --delta are options of the pickplace task only")
+    return load_task(args.task)
 
 
 def add_seed_option(parser: argparse.ArgumentParser, default: int = 0) -> None:

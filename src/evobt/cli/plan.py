@@ -6,11 +6,8 @@ import argparse
 import json
 import sys
 
-from evobt.cli.options import add_task_options
-from evobt.errors import EvobtError
+from evobt.cli.options import add_task_options, task_from_options
 from evobt.plan import make_plan
-from evobt.tasks.pickplace.task import PickPlaceTask
-from evobt.tasks.registry import load_task
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -24,13 +21,7 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.task == "pickplace":
-        task = PickPlaceTask(args.scenario or 1, args.delta or 0.0)
-    elif args.scenario is not None or args.delta is not None:
-        raise EvobtError("--scenario and --delta are options of the pickplace task only")
-    else:
-        task = load_task(args.task)
-    plan = make_plan(task, faults=args.faults, pool=args.pool, goal=args.goal)
+    plan = make_plan(task_from_options(args), faults=args.faults, pool=args.pool, goal=args.goal)
     if args.json:
         print(json.dumps({"tree": list(plan.tree), "text": plan.text, "goal": list(plan.goal), "pool": plan.pool,
                           "level": plan.level, "reached": plan.reached, "expansions": plan.expansions,
