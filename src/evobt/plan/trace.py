@@ -17,6 +17,7 @@ from evobt.engine.episode import EpisodeLimits, run_episode
 from evobt.engine.nodes import Behavior, Node
 from evobt.engine.status import Status
 from evobt.errors import EvobtError
+from evobt.genome.tokens import FALLBACK
 from evobt.plan.shape import Node as PlanNode
 from evobt.plan.shape import Step, leaves, to_tokens
 from evobt.rng import RandomStream
@@ -46,16 +47,16 @@ class Trace:
             status = self.status(child)
             if status is None:
                 return None
-            stop = Status.SUCCESS if node.kind == "f(" else Status.FAILURE
+            stop = Status.SUCCESS if node.kind == FALLBACK else Status.FAILURE
             if status in (stop, Status.RUNNING):
                 return status
-        return Status.FAILURE if node.kind == "f(" else Status.SUCCESS
+        return Status.FAILURE if node.kind == FALLBACK else Status.SUCCESS
 
     def culprit(self, node: PlanNode) -> Step | None:
         """The leaf whose FAILURE made ``node`` fail on the last tick."""
         if isinstance(node, Step):
             return node if self.status(node) == Status.FAILURE else None
-        if node.kind == "f(":
+        if node.kind == FALLBACK:
             return self.culprit(node.children[-1])
         for child in node.children:
             if self.status(child) == Status.FAILURE:
