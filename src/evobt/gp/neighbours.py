@@ -1,0 +1,86 @@
+"""The trees one edit away from a tree, for the final local search (:mod:`evobt.gp.polish`).
+
+The GP reaches a good tree by random steps; the last point or two of fitness often sits
+one edit away (a node that should stand elsewhere, one leaf too many or the wrong one),
+and a random step rarely hits that edit. Listing every such edit lets them all be tried
+on the same episodes. The edits:
+
+- *remove* a node (:func:`evobt.gp.simplify.removals`);
+- *replace* a leaf with another leaf of the pool;
+- *insert* a leaf of the pool among the children of a control node, at any place;
+- *move* a subtree (a leaf or a whole branch) to any other place among any node's children;
+- *swap* two neighbouring children of a control node.
+
+Validity is left to the caller's checker, as for removals.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from evobt.genome.spans import child_starts, subtree_end
+from evobt.genome.tokens import UP, Tree, is_control
+from evobt.gp.simplify import removals
+
+
+def _slots(tree: Tree) -> list[int]:
+    """Every index where a new child can go: before each child of a control node, and
+    before each control node's closing bracket."""
+    slots = []
+    for index, token in enumerate(tree):
+        if is_control(token):
+            slots.extend(child_starts(tree, index))
+            slots.append(subtree_end(tree, index) - 1)
+    return slots
+
+
+def _leaves(tree: Tree) -> list[int]:
+    return [index for index, token in enumerate(tree) if token != UP and not is_control(token)]
+
+
+def replacements(tree: Tree, leaves: Sequence[str]) -> list[Tree]:
+    """Each leaf of ``tree`` in turn replaced by each other leaf of ``leaves``."""
+    return [
+        tree[:index] + (leaf,) + tree[index + 1 :] for index in _leaves(tree) for leaf in leaves if leaf != tree[index]
+    ]
+
+
+def insertions(tree: Tree, leaves: Sequence[str]) -> list[Tree]:
+    """Each leaf of ``leaves`` inserted at each child slot of ``tree``."""
+    return [tree[:slot] + (leaf,) + tree[slot:] for slot in _slots(tree) for leaf in leaves]
+
+
+def moves(tree: Tree) -> list[Tree]:
+    """Each subtree below the root taken out and put back at each other child slot."""
+    found = []
+    for start, token in enumerate(tree):
+        if start == 0 or token == UP:
+            continue
+        end = subtree_end(tree, start)
+        piece = tree[start:end]
+        rest = tree[:start] + tree[end:]
+        found.extend(rest[:slot] + piece + rest[slot:] for slot in _slots(rest))
+    return found
+
+
+def swaps(tree: Tree) -> list[Tree]:
+    """Each pair of neighbouring children of a control node exchanged."""
+    found = []
+    for index, token in enumerate(tree):
+        if not is_control(token):
+            continue
+        starts = child_starts(tree, index)
+        for first, second in zip(starts, starts[1:], strict=False):
+            middle = subtree_end(tree, second)
+            found.append(tree[:first] + tree[second:middle] + tree[first:second] + tree[middle:])
+    return found
+
+
+def neighbours(tree: Tree, leaves: Sequence[str]) -> list[Tree]:
+    """Distinct trees one edit from ``tree`` (itself excluded), in a fixed order: removals,
+    replacements, insertions, moves, swaps. Some may break the structural rules."""
+    found = dict.fromkeys(removals(tree))
+    for group in (replacements(tree, leaves), insertions(tree, leaves), moves(tree), swaps(tree)):
+        found.update(dict.fromkeys(group))
+    found.pop(tree, None)
+    return list(found)

@@ -1,0 +1,144 @@
+"""Polishing: a local search from the chosen tree, one edit at a time, on common episodes.
+
+Why: the evolved tree is usually one or two edits from a better one (a leaf in the wrong
+branch, a useless node that costs a tick), and random variation finds such an edit only
+by luck. Here every tree one edit away (:func:`evobt.gp.neighbours.neighbours`) is tried.
+
+Each round narrows the neighbours down in three steps, each on episodes of its own and
+on the same episodes for every tree (common random numbers), so that what differs
+between two trees is mostly the trees, not their luck. A tree is scored once per step.
+
+1. *Screen*: every neighbour on ``screen_count`` episodes; the best
+   ``PROMISING * shortlist`` go on. Gains of a point or less hide in the noise of a few
+   hundred episodes, so this step only drops what is clearly worse.
+2. *Screen again*: those on ``SECOND_ROUND`` times as many episodes; the ``shortlist``
+   best that beat the current tree go on.
+3. *Check*: those on ``check_count`` episodes, compared with the current tree episode by
+   episode. The largest mean gain that exceeds ``ACCEPT_Z`` standard errors of the
+   paired gains makes the next current tree.
+
+Where nothing fails (one episode says everything) the best neighbour of the first step
+that beats the current tree is taken at once. It stops after ``rounds`` edits, when no
+neighbour passes, or before a round that could take it past ``budget`` episodes. Check means rise
+strictly from edit to edit, so it cannot cycle. Like the rest of :mod:`evobt.gp` it knows
+trees and numbers only.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from evobt.genome.tokens import Tree
+from evobt.gp.neighbours import neighbours
+from evobt.gp.structure import StructureChecker
+
+ScoreOn = Callable[[list[Tree], int, int], list[list[float]]]
+"""Score trees on the same ``count`` episodes from index ``base``: one value list per tree."""
+
+ACCEPT_Z = 2.0
+"""How many standard errors of the paired gains a checked edit must gain by."""
+PROMISING = 4
+"""Neighbours kept from the first screening, per place on the shortlist."""
+SECOND_ROUND = 8
+"""The second screening's episodes, as a multiple of the first's."""
+
+
+@dataclass(frozen=True)
+class Polished:
+    """The polished tree, the edits taken, the episodes spent."""
+
+    tree: Tree
+    edits: int
+    episodes: int
+
+
+def paired_gain(new: Sequence[float], old: Sequence[float]) -> tuple[float, float]:
+    """Mean of ``new - old`` episode by episode, and its standard error."""
+    gains = [a - b for a, b in zip(new, old, strict=True)]
+    mean = math.fsum(gains) / len(gains)
+    error = statistics.stdev(gains) / math.sqrt(len(gains)) if len(gains) > 1 else 0.0
+    return mean, error
+
+
+class _Means:
+    """Mean scores of trees on one fixed set of episodes, each tree scored once."""
+
+    def __init__(self, score_on: ScoreOn, base: int, count: int) -> None:
+        self.score_on, self.base, self.count = score_on, base, count
+        self.values: dict[Tree, list[float]] = {}
+        self.means: dict[Tree, float] = {}
+        self.episodes = 0
+
+    def score(self, trees: Sequence[Tree]) -> None:
+        fresh = list(dict.fromkeys(tree for tree in trees if tree not in self.means))
+        for tree, values in zip(fresh, self.score_on(fresh, self.base, self.count), strict=True):
+            self.values[tree] = values
+            self.means[tree] = math.fsum(values) / self.count
+        self.episodes += len(fresh) * self.count
+
+    def best(self, trees: Sequence[Tree], count: int, above: Tree | None = None) -> list[Tree]:
+        """The ``count`` best of ``trees`` (scoring them first), only those above ``above``."""
+        self.score(trees if above is None else [*trees, above])
+        floor = -math.inf if above is None else self.means[above]
+        ranked = sorted((tree for tree in trees if self.means[tree] > floor), key=self.means.__getitem__, reverse=True)
+        return ranked[:count]
+
+
+def _round_cost(options: list[Tree], first: _Means, second: _Means, checks: _Means, shortlist: int, noisy: bool) -> int:
+    """The most episodes one round can spend: the unscreened options, then the second
+    screening and the checks in full."""
+    cost = sum(option not in first.means for option in options) * first.count
+    if noisy:
+        cost += PROMISING * shortlist * second.count + (shortlist + 1) * checks.count
+    return cost
+
+
+def polish(
+    tree: Tree,
+    score_on: ScoreOn,
+    checker: StructureChecker,
+    leaves: Sequence[str],
+    *,
+    screen_base: int,
+    screen_count: int,
+    check_base: int,
+    check_count: int,
+    shortlist: int,
+    rounds: int,
+    budget: int,
+    noisy: bool,
+    tell: Callable[[str], None] = lambda text: None,
+) -> Polished:
+    """Local search from ``tree``: screening on the episodes from ``screen_base``, checks on
+    the ``check_count`` episodes from ``check_base``."""
+    first = _Means(score_on, screen_base, screen_count)
+    second = _Means(score_on, screen_base + screen_count, SECOND_ROUND * screen_count)
+    checks = _Means(score_on, check_base, check_count)
+    edits = 0
+    while edits < rounds:
+        options = [option for option in neighbours(tree, leaves) if checker.is_valid(option)]
+        spent = first.episodes + second.episodes + checks.episodes
+        if spent + _round_cost(options, first, second, checks, shortlist, noisy) > budget:
+            break
+        if not noisy:
+            better = first.best(options, 1, above=tree)
+            tell(f"polishing: edit {edits + 1}, {len(options)} neighbours")
+            if not better:
+                break
+            tree = better[0]
+            edits += 1
+            continue
+        promising = first.best(options, PROMISING * shortlist)
+        finalists = second.best(promising, shortlist, above=tree)
+        tell(f"polishing: edit {edits + 1}, {len(options)} neighbours, {len(finalists)} checked")
+        checks.score([tree, *finalists])
+        gains = {option: paired_gain(checks.values[option], checks.values[tree]) for option in finalists}
+        passing = [option for option in finalists if gains[option][0] > max(0.0, ACCEPT_Z * gains[option][1])]
+        if not passing:
+            break
+        tree = max(passing, key=lambda option: gains[option][0])
+        edits += 1
+    return Polished(tree, edits, first.episodes + second.episodes + checks.episodes)
