@@ -56,7 +56,8 @@ def recording_scorer(calls: list[tuple[Tree, int]]):
 
 
 def test_the_default_preset_is_the_racing_search_and_the_paper_presets_stay_the_paper_gp() -> None:
-    assert make_config({}).search == "racing" and make_config({}).preset == "plan-racing"
+    assert make_config({}).search == "racing" and make_config({}).preset == "plan-racing-polish"
+    assert make_config({"preset": "plan-racing"}).search == "racing"
     assert make_config({"preset": "racing"}).search == "racing"
     assert make_config({"preset": "paper"}).search == "paper-gp"
     assert make_config({"preset": "authors-code"}).search == "paper-gp"
@@ -123,7 +124,7 @@ def test_the_reported_tree_is_confirmed_on_unseen_episodes_and_fresh_episodes_ag
 
 
 def test_simplification_removes_a_node_that_never_changes_the_outcome() -> None:
-    search = search_for({"faults": "deterministic"})
+    search = search_for({"preset": "plan-racing", "faults": "deterministic"})
     padded = FIG1[:2] + ("cube0_placed?",) + FIG1[2:]  # in scenario 1 the same test as task_done?, checked again
     cache = FitnessCache(search.scorer, reevaluate=False)
     cache.request_up_to([padded], 1)

@@ -106,9 +106,8 @@ TARGETS: tuple[Target, ...] = (
     Target("s3-stoch3", "scenario 3, stoch3", {"scenario": 3, "faults": "stoch3"}, THREE_CUBES),
 )
 """The seven conditions on which evobt's search is measured against the paper's GP."""
-SEARCHES = Comparison(
-    TARGETS, tuple(Method(preset, preset, {"preset": preset}) for preset in ("paper", "racing", "plan-racing"))
-)
+SEARCH_PRESETS = ("paper", "racing", "plan-racing", "plan-racing-polish")
+SEARCHES = Comparison(TARGETS, tuple(Method(preset, preset, {"preset": preset}) for preset in SEARCH_PRESETS))
 
 
 BRICKS_CLUTTER_BUDGET = 500_000

@@ -1,11 +1,13 @@
 """The configuration of a learning run: task, GP parameters, budget, seed.
 
-Defaults are the paper's Table I. Presets: ``racing`` (evobt's search, the default),
-``plan-racing`` (the racing search starting from the planner's tree, for tasks that
-declare preconditions and effects), ``paper`` (the paper's GP) and ``authors-code`` (the
-variant of the authors' main script: 4 offspring per mutation parent; mutation 50 % add,
-20 % delete, 30 % change). A configuration is plain data: it is written to ``config.toml``
-in the run folder and can be read back with ``--config``.
+Defaults are the paper's Table I. Presets: ``racing`` (evobt's search), ``plan-racing``
+(the racing search starting from the planner's tree, for tasks that declare
+preconditions and effects), ``plan-racing-polish`` (the default: ``plan-racing`` whose
+chosen tree is polished by a local search, :mod:`evobt.gp.polish`), ``paper`` (the
+paper's GP) and ``authors-code`` (the variant of the authors' main script: 4 offspring
+per mutation parent; mutation 50 % add, 20 % delete, 30 % change). A configuration is
+plain data: it is written to ``config.toml`` in the run folder and can be read back with
+``--config``.
 """
 
 from __future__ import annotations
@@ -29,14 +31,21 @@ from evobt.tasks.registry import load_task
 
 PRESETS: dict[str, dict[str, Any]] = {
     "racing": {
-        "search": "racing", "generations": 8000, "episode_budget": 7_000_000, "migrate_every": 0,
-        "race_start": 5, "race_step": 5, "race_max": 200, "restart_after": 150,
+        "search": "racing",
+        "generations": 8000,
+        "episode_budget": 7_000_000,
+        "migrate_every": 0,
+        "race_start": 5,
+        "race_step": 5,
+        "race_max": 200,
+        "restart_after": 150,
     },
     "paper": {"search": "paper-gp"},
     "authors-code": {"search": "paper-gp", "mutation_offspring": 4, "p_add": 0.5, "p_delete": 0.2, "p_change": 0.3},
 }
 PRESETS["plan-racing"] = {**PRESETS["racing"], "start_from_plan": True}
-DEFAULT_PRESET = "plan-racing"
+PRESETS["plan-racing-polish"] = {**PRESETS["plan-racing"], "polish_edits": 20, "simplify": False}
+DEFAULT_PRESET = "plan-racing-polish"
 SEARCH_NAMES = ("racing", "paper-gp")
 
 
@@ -82,6 +91,14 @@ class LearnConfig:
     select_episodes: int = 2000
     confirm_episodes: int = 2000
     simplify: bool = True
+    # the final local search (evobt.gp.polish): at most polish_edits edits (0: none), each
+    # neighbour screened on polish_screen episodes, the polish_shortlist best checked on
+    # polish_check episodes; it spends at most polish_share of the episodes the evolution spent
+    polish_edits: int = 0
+    polish_share: float = 0.4
+    polish_screen: int = 500
+    polish_check: int = 20000
+    polish_shortlist: int = 5
     # trees that join generation 0 (text forms, distinct); random trees fill the rest
     initial_trees: tuple[str, ...] = ()
     # with no initial trees given: start from the planner's tree when the task declares
@@ -138,16 +155,21 @@ class LearnConfig:
     def to_dict(self) -> dict[str, Any]:
         """Plain values, as ``config.toml`` and checkpoints hold them. ``initial_trees`` is
         left out when empty, so that a run without initial trees writes the configuration
-        that folders written before the field existed hold (and those folders resume)."""
+        that folders written before the field existed hold (and those folders resume); so
+        are ``start_from_plan`` when false and the polishing fields when it is off."""
         values = asdict(self)
         trees = values.pop("initial_trees")
         if trees:
             values["initial_trees"] = list(trees)
         if not values["start_from_plan"]:
             del values["start_from_plan"]
+        if not values["polish_edits"]:
+            for name in POLISH_FIELDS:
+                del values[name]
         return values
 
 
+POLISH_FIELDS = ("polish_edits", "polish_share", "polish_screen", "polish_check", "polish_shortlist")
 _INT_FIELDS = {f.name for f in fields(LearnConfig) if f.type in ("int", int)}
 _FLOAT_FIELDS = {f.name for f in fields(LearnConfig) if f.type in ("float", float)}
 _PROBABILITIES = (
@@ -251,7 +273,13 @@ def _check_racing(config: LearnConfig) -> None:
             raise EvobtError(f"{name} must be 0 (never) or positive, not {getattr(config, name)}")
     if not 1 <= config.select_candidates <= 10_000:
         raise EvobtError(f"select_candidates must be from 1 to 10000, not {config.select_candidates}")
-    for name in ("select_episodes", "confirm_episodes"):
+    if not 0 <= config.polish_edits <= 10_000:
+        raise EvobtError(f"polish_edits must be from 0 (no polishing) to 10000, not {config.polish_edits}")
+    if not 1 <= config.polish_shortlist <= 10_000:
+        raise EvobtError(f"polish_shortlist must be from 1 to 10000, not {config.polish_shortlist}")
+    if not 0 < config.polish_share <= 100:
+        raise EvobtError(f"polish_share must be above 0 and at most 100, not {config.polish_share}")
+    for name in ("select_episodes", "confirm_episodes", "polish_screen", "polish_check"):
         if not 1 <= getattr(config, name) <= 10_000_000:
             raise EvobtError(f"{name} must be from 1 to 10000000, not {getattr(config, name)}")
 

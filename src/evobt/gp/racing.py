@@ -27,6 +27,9 @@ Why each part:
 - *Final selection.* The hall and the best of each island are scored on
   ``select_episodes`` episodes that learning never used, all on the same episodes, and
   the best mean wins.
+- *Polishing* (``polish_edits`` above 0). A local search from the chosen tree, one edit
+  at a time (:mod:`evobt.gp.polish`): every tree one edit away is screened on common
+  episodes of its own, and the best few checked on further episodes of their own.
 - *Simplification.* Nodes whose removal does not lower the mean on those episodes are
   removed, one at a time (a node that never changes the outcome costs length only).
 - *Confirmation.* The chosen tree is scored on ``confirm_episodes`` further unseen
@@ -49,6 +52,7 @@ from evobt.genome.tokens import UP, Tree, tree_length
 from evobt.gp.cache import BatchScorer, FitnessCache
 from evobt.gp.config import LearnConfig
 from evobt.gp.grafting import graft
+from evobt.gp.polish import polish
 from evobt.gp.search import Clock, Conclusion, GenerationRecord, SearchState, reached_end
 from evobt.gp.selection import elites
 from evobt.gp.simplify import removals
@@ -61,6 +65,10 @@ SELECT_BASE = 1 << 40
 """Episode indices of the final selection and simplification: never used in learning."""
 CONFIRM_BASE = 1 << 41
 """Episode indices of the confirmation: used nowhere else."""
+POLISH_BASE = 3 << 40
+"""Episode indices of the polishing's screening: used nowhere else."""
+POLISH_CHECK_BASE = 1 << 42
+"""Episode indices of the polishing's checks: used nowhere else."""
 ISLAND_TOP = 3
 """How many of each island's best trees join the hall of fame's candidates."""
 IMPROVEMENT = 0.01
@@ -318,8 +326,12 @@ class RacingSearch:
         everyone = cache.fitness_of([tree for island in world.islands for tree in island.trees])
         state.records.append(
             GenerationRecord(
-                state.generation, cache.episodes, state.best_fitness, statistics.fmean(everyone),
-                tree_length(best), wall_s,
+                state.generation,
+                cache.episodes,
+                state.best_fitness,
+                statistics.fmean(everyone),
+                tree_length(best),
+                wall_s,
             )
         )
 
@@ -349,11 +361,37 @@ class RacingSearch:
         candidates = self.candidates(state)
         tell = report or (lambda text: None)
         tell(f"selecting: {len(candidates)} candidates on {count} unseen episodes")
-        means = [math.fsum(values) / count for values, _ in self._score_on(candidates, SELECT_BASE, count)]
+        scored = self._score_on(candidates, SELECT_BASE, count)
+        means = [math.fsum(values) / count for values, _ in scored]
         spent = len(candidates) * count
         (winner,) = elites(means, 1)
         tree, mean = candidates[winner], means[winner]
         selected_length = tree_length(tree)
+        edits = 0
+        if config.polish_edits:
+            tell(f"polishing the chosen tree ({tree_length(tree)} nodes)")
+            polished = polish(
+                tree,
+                lambda trees, base, number: [values for values, _ in self._score_on(trees, base, number)],
+                self.operators.checker,
+                self.conditions + self.actions,
+                screen_base=POLISH_BASE,
+                screen_count=config.polish_screen if self.step_count else 1,
+                check_base=POLISH_CHECK_BASE,
+                check_count=config.polish_check,
+                shortlist=config.polish_shortlist,
+                rounds=config.polish_edits,
+                budget=int(config.polish_share * state.cache.episodes),
+                noisy=bool(self.step_count),
+                tell=tell,
+            )
+            spent += polished.episodes
+            if polished.edits:
+                tree, edits = polished.tree, polished.edits
+                [(values, _)] = self._score_on([tree], SELECT_BASE, count)
+                mean = math.fsum(values) / count
+                spent += count
+        polished_fitness = mean
         if config.simplify:
             checker = self.operators.checker
             tell(f"simplifying the chosen tree ({tree_length(tree)} nodes)")
@@ -361,9 +399,7 @@ class RacingSearch:
                 shorter = [option for option in removals(tree) if checker.is_valid(option)]
                 if not shorter:
                     break
-                option_means = [
-                    math.fsum(values) / count for values, _ in self._score_on(shorter, SELECT_BASE, count)
-                ]
+                option_means = [math.fsum(values) / count for values, _ in self._score_on(shorter, SELECT_BASE, count)]
                 spent += len(shorter) * count
                 (best,) = elites(option_means, 1)
                 if option_means[best] < mean:
@@ -390,6 +426,7 @@ class RacingSearch:
                 "selection_episodes": count,
                 "selected_fitness": means[winner],
                 "selected_length": selected_length,
+                **({"polish_edits": edits, "polished_fitness": polished_fitness} if config.polish_edits else {}),
                 "simplified_fitness": mean,
                 "length": tree_length(tree),
             },
