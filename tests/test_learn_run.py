@@ -26,6 +26,11 @@ SEARCHES = {
         "preset": "racing", "faults": "stoch3", "generations": 100, "seed": 3, "final_episodes": 50, "islands": 2,
         "restart_after": 30, "select_episodes": 100, "confirm_episodes": 100,
     },
+    "polish": {
+        "preset": "plan-racing-polish", "faults": "stoch3", "generations": 60, "seed": 3, "final_episodes": 50,
+        "islands": 2, "restart_after": 30, "select_episodes": 100, "confirm_episodes": 100, "polish_screen": 20,
+        "polish_check": 200,
+    },
 }
 RUN_FILES = {
     "config.toml", "meta.json", "log.csv", "history.tsv", "best.json", "curve.png", "tree.png", "final.json",
@@ -41,7 +46,7 @@ def evobt(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
 
 @pytest.fixture(scope="module", params=sorted(SEARCHES))
 def small(request: pytest.FixtureRequest) -> dict[str, object]:
-    """A short run of each search: everything below holds for both."""
+    """A short run of each search: everything below holds for each."""
     return SEARCHES[request.param]
 
 
@@ -81,7 +86,9 @@ def test_a_run_folder_holds_every_result_file(reference_run: Path, small: dict[s
     assert [int(row[0]) for row in rows] == list(range(small["generations"]))
     episodes = [int(row[1]) for row in rows]
     config = make_config(small)
-    first = config.population if config.search == "paper-gp" else config.islands * config.population * config.race_start
+    shared = len(config.initial_trees)  # every island starts from them; they are scored once
+    first = (config.population if config.search == "paper-gp"
+             else (config.islands * (config.population - shared) + shared) * config.race_start)
     assert episodes == sorted(episodes) and episodes[0] == first
     best = json.loads((reference_run / "best.json").read_text())
     assert best["text"] == " ".join(best["tokens"])
