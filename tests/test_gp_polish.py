@@ -85,12 +85,14 @@ SETTINGS = {"screen_base": 0, "screen_count": 20, "check_base": 10**6, "check_co
 
 
 def test_polishing_follows_sure_gains_edit_by_edit_until_none_is_left() -> None:
-    # each pick is worth 1 on every episode, each other node costs 0.1: more picks, fewer others
+    # each pick is worth 1 on every episode, each other leaf costs 0.1: more picks, no other leaves
     def fitness(tree: Tree, episode: int) -> float:
-        return tree.count("pick") - 0.1 * sum(token not in ("pick", ")") for token in tree)
+        return tree.count("pick") - 0.1 * (tree.count("tuck") + tree.count("a?"))
 
-    result = polish(SMALL, table_scorer(fitness), CHECKER, LEAVES, rounds=3, budget=10**9, noisy=True, **SETTINGS)
-    assert result.edits == 3 and result.tree.count("pick") == 4
+    result = polish(SMALL, table_scorer(fitness), CHECKER, LEAVES, rounds=6, budget=10**9, noisy=True, **SETTINGS)
+    # first the two removals that lose nothing on any episode, then four more picks
+    assert result.edits == 6 and result.tree.count("pick") == 5
+    assert "tuck" not in result.tree and "a?" not in result.tree
     assert result.episodes > 0
 
 

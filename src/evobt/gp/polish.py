@@ -17,6 +17,11 @@ between two trees is mostly the trees, not their luck. A tree is scored once per
    episode. The largest mean gain that exceeds ``ACCEPT_Z`` standard errors of the
    paired gains makes the next current tree.
 
+Before each round, the removals alone are screened: one that did no worse than the
+current tree on any screening episode (a node that may never change the outcome, whose
+small gain in length the noise of other neighbours would hide) is checked as above and,
+if it passes, taken without the round's full screening.
+
 Where nothing fails (one episode says everything) the best neighbour of the first step
 that beats the current tree is taken at once. It stops after ``rounds`` edits, when no
 neighbour passes, or before a round that could take it past ``budget`` episodes. Check means rise
@@ -33,6 +38,7 @@ from dataclasses import dataclass
 
 from evobt.genome.tokens import Tree
 from evobt.gp.neighbours import neighbours
+from evobt.gp.simplify import removals
 from evobt.gp.structure import StructureChecker
 
 ScoreOn = Callable[[list[Tree], int, int], list[list[float]]]
@@ -87,6 +93,26 @@ class _Means:
         return ranked[:count]
 
 
+def _harmless_removals(tree: Tree, options: list[Tree], first: _Means, count: int) -> list[Tree]:
+    """Up to ``count`` removals that scored at least as well as ``tree`` on every screening
+    episode, shortest first: nodes that may never change the outcome, whose small gain
+    in length the noise of other neighbours hides from the screens."""
+    first.score([tree, *options])
+    current = first.values[tree]
+    kept = set(removals(tree))
+    harmless = [
+        option
+        for option in options
+        if option in kept and all(new >= old for new, old in zip(first.values[option], current, strict=True))
+    ]
+    return sorted(harmless, key=len)[:count]
+
+
+def _prune_cost(shorter: list[Tree], first: _Means, checks: _Means, shortlist: int) -> int:
+    """The most episodes one look for harmless removals can spend."""
+    return sum(option not in first.means for option in shorter) * first.count + (shortlist + 1) * checks.count
+
+
 def _round_cost(options: list[Tree], first: _Means, second: _Means, checks: _Means, shortlist: int, noisy: bool) -> int:
     """The most episodes one round can spend: the unscreened options, then the second
     screening and the checks in full."""
@@ -118,27 +144,43 @@ def polish(
     second = _Means(score_on, screen_base + screen_count, SECOND_ROUND * screen_count)
     checks = _Means(score_on, check_base, check_count)
     edits = 0
+
+    def spent() -> int:
+        return first.episodes + second.episodes + checks.episodes
+
+    def take_best(finalists: list[Tree]) -> Tree | None:
+        """The finalist with the largest paired gain beyond ``ACCEPT_Z`` standard errors."""
+        checks.score([tree, *finalists])
+        gains = {option: paired_gain(checks.values[option], checks.values[tree]) for option in finalists}
+        passing = [option for option in finalists if gains[option][0] > max(0.0, ACCEPT_Z * gains[option][1])]
+        return max(passing, key=lambda option: gains[option][0]) if passing else None
+
     while edits < rounds:
         options = [option for option in neighbours(tree, leaves) if checker.is_valid(option)]
-        spent = first.episodes + second.episodes + checks.episodes
-        if spent + _round_cost(options, first, second, checks, shortlist, noisy) > budget:
+        if noisy:
+            shorter = [option for option in removals(tree) if checker.is_valid(option)]
+            if spent() + _prune_cost(shorter, first, checks, shortlist) > budget:
+                break
+            harmless = _harmless_removals(tree, shorter, first, shortlist)
+            chosen = take_best(harmless) if harmless else None
+            if chosen is not None:
+                tell(f"polishing: edit {edits + 1}, a node that changes nothing removed")
+                tree, edits = chosen, edits + 1
+                continue
+        if spent() + _round_cost(options, first, second, checks, shortlist, noisy) > budget:
             break
         if not noisy:
             better = first.best(options, 1, above=tree)
             tell(f"polishing: edit {edits + 1}, {len(options)} neighbours")
             if not better:
                 break
-            tree = better[0]
-            edits += 1
+            tree, edits = better[0], edits + 1
             continue
         promising = first.best(options, PROMISING * shortlist)
         finalists = second.best(promising, shortlist, above=tree)
         tell(f"polishing: edit {edits + 1}, {len(options)} neighbours, {len(finalists)} checked")
-        checks.score([tree, *finalists])
-        gains = {option: paired_gain(checks.values[option], checks.values[tree]) for option in finalists}
-        passing = [option for option in finalists if gains[option][0] > max(0.0, ACCEPT_Z * gains[option][1])]
-        if not passing:
+        chosen = take_best(finalists)
+        if chosen is None:
             break
-        tree = max(passing, key=lambda option: gains[option][0])
-        edits += 1
+        tree, edits = chosen, edits + 1
     return Polished(tree, edits, first.episodes + second.episodes + checks.episodes)
