@@ -40,6 +40,7 @@ from evobt.genome.tokens import Tree
 from evobt.gp.neighbours import neighbours
 from evobt.gp.simplify import removals
 from evobt.gp.structure import StructureChecker
+from evobt.stats import Z95
 
 ScoreOn = Callable[[list[Tree], int, int], list[list[float]]]
 """Score trees on the same ``count`` episodes from index ``base``: one value list per tree."""
@@ -155,6 +156,19 @@ def polish(
         passing = [option for option in finalists if gains[option][0] > max(0.0, ACCEPT_Z * gains[option][1])]
         return max(passing, key=lambda option: gains[option][0]) if passing else None
 
+    def taken(what: str) -> None:
+        """Say which edit was taken and, under faults, the new tree's estimate."""
+        if not noisy:
+            tell(f"polishing: edit {edits} taken ({what})")
+            return
+        values = checks.values[tree]
+        mean = math.fsum(values) / len(values)
+        half = Z95 * statistics.stdev(values) / math.sqrt(len(values)) if len(values) > 1 else 0.0
+        tell(
+            f"polishing: edit {edits} taken ({what}), best {mean:.2f} [{mean - half:.2f}, {mean + half:.2f}]"
+            f" on {len(values)} ep"
+        )
+
     while edits < rounds:
         options = [option for option in neighbours(tree, leaves) if checker.is_valid(option)]
         if noisy:
@@ -164,8 +178,8 @@ def polish(
             harmless = _harmless_removals(tree, shorter, first, shortlist)
             chosen = take_best(harmless) if harmless else None
             if chosen is not None:
-                tell(f"polishing: edit {edits + 1}, a node that changes nothing removed")
                 tree, edits = chosen, edits + 1
+                taken("a node that changes nothing removed")
                 continue
         if spent() + _round_cost(options, first, second, checks, shortlist, noisy) > budget:
             break
@@ -175,6 +189,7 @@ def polish(
             if not better:
                 break
             tree, edits = better[0], edits + 1
+            taken(f"fitness {first.means[tree]:.2f}")
             continue
         promising = first.best(options, PROMISING * shortlist)
         finalists = second.best(promising, shortlist, above=tree)
@@ -183,4 +198,5 @@ def polish(
         if chosen is None:
             break
         tree, edits = chosen, edits + 1
+        taken("the best of the checked")
     return Polished(tree, edits, first.episodes + second.episodes + checks.episodes)
