@@ -89,10 +89,16 @@ def test_polishing_follows_sure_gains_edit_by_edit_until_none_is_left() -> None:
     def fitness(tree: Tree, episode: int) -> float:
         return tree.count("pick") - 0.1 * (tree.count("tuck") + tree.count("a?"))
 
-    result = polish(SMALL, table_scorer(fitness), CHECKER, LEAVES, rounds=6, budget=10**9, noisy=True, **SETTINGS)
+    said: list[str] = []
+    result = polish(SMALL, table_scorer(fitness), CHECKER, LEAVES, rounds=6, budget=10**9, noisy=True, tell=said.append,
+                    **SETTINGS)
     # first the two removals that lose nothing on any episode, then four more picks
     assert result.edits == 6 and result.tree.count("pick") == 5
     assert "tuck" not in result.tree and "a?" not in result.tree
+    # the progress line names each edit taken and the new tree's estimate with its interval
+    taken = [line for line in said if " taken " in line]
+    assert len(taken) == 6 and taken[-1].startswith("polishing: edit 6 taken")
+    assert taken[-1].endswith("best 5.00 [5.00, 5.00] on 200 ep")
     assert result.episodes > 0
 
 
