@@ -24,9 +24,9 @@ if it passes, taken without the round's full screening.
 
 Where nothing fails (one episode says everything) the best neighbour of the first step
 that beats the current tree is taken at once. It stops after ``rounds`` edits, when no
-neighbour passes, or before a round that could take it past ``budget`` episodes. Check means rise
-strictly from edit to edit, so it cannot cycle. Like the rest of :mod:`evobt.gp` it knows
-trees and numbers only.
+neighbour passes, or before a round that could take it past ``budget`` episodes. Check
+means rise strictly from edit to edit, so it cannot cycle. Like the rest of
+:mod:`evobt.gp` it knows trees and numbers only.
 """
 
 from __future__ import annotations
@@ -94,17 +94,14 @@ class _Means:
         return ranked[:count]
 
 
-def _harmless_removals(tree: Tree, options: list[Tree], first: _Means, count: int) -> list[Tree]:
-    """Up to ``count`` removals that scored at least as well as ``tree`` on every screening
-    episode, shortest first: nodes that may never change the outcome, whose small gain
-    in length the noise of other neighbours hides from the screens."""
-    first.score([tree, *options])
+def _harmless_removals(tree: Tree, shorter: list[Tree], first: _Means, count: int) -> list[Tree]:
+    """Up to ``count`` of ``shorter`` (removals from ``tree``) that scored at least as well
+    as ``tree`` on every screening episode, shortest first: nodes that may never change
+    the outcome, whose small gain in length the noise of other neighbours hides."""
+    first.score([tree, *shorter])
     current = first.values[tree]
-    kept = set(removals(tree))
     harmless = [
-        option
-        for option in options
-        if option in kept and all(new >= old for new, old in zip(first.values[option], current, strict=True))
+        option for option in shorter if all(new >= old for new, old in zip(first.values[option], current, strict=True))
     ]
     return sorted(harmless, key=len)[:count]
 
