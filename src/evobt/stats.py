@@ -1,8 +1,10 @@
-"""Small statistics shared by results files: success-rate intervals."""
+"""Small statistics shared by searches and results files: intervals of means and of success rates."""
 
 from __future__ import annotations
 
 import math
+import statistics
+from collections.abc import Sequence
 
 Z95 = 1.959963984540054
 
@@ -22,3 +24,11 @@ def wilson_interval(successes: int, trials: int, z: float = Z95) -> tuple[float,
     low = 0.0 if successes == 0 else max(0.0, centre - half)
     high = 1.0 if successes == trials else min(1.0, centre + half)
     return (low, high)
+
+
+def mean_and_margin(values: Sequence[float], z: float = Z95) -> tuple[float, float]:
+    """The mean of ``values`` and ``z`` standard errors of it (a 95 % half-width by
+    default, one standard error with ``z = 1``); no margin from a single value."""
+    count = len(values)
+    spread = statistics.stdev(values) if count > 1 else 0.0
+    return math.fsum(values) / count, z * spread / math.sqrt(count)

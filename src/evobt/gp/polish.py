@@ -32,7 +32,6 @@ means rise strictly from edit to edit, so it cannot cycle. Like the rest of
 from __future__ import annotations
 
 import math
-import statistics
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -40,7 +39,7 @@ from evobt.genome.tokens import Tree
 from evobt.gp.neighbours import neighbours
 from evobt.gp.simplify import removals
 from evobt.gp.structure import StructureChecker
-from evobt.stats import Z95
+from evobt.stats import mean_and_margin
 
 ScoreOn = Callable[[list[Tree], int, int], list[list[float]]]
 """Score trees on the same ``count`` episodes from index ``base``: one value list per tree."""
@@ -64,10 +63,7 @@ class Polished:
 
 def paired_gain(new: Sequence[float], old: Sequence[float]) -> tuple[float, float]:
     """Mean of ``new - old`` episode by episode, and its standard error."""
-    gains = [a - b for a, b in zip(new, old, strict=True)]
-    mean = math.fsum(gains) / len(gains)
-    error = statistics.stdev(gains) / math.sqrt(len(gains)) if len(gains) > 1 else 0.0
-    return mean, error
+    return mean_and_margin([a - b for a, b in zip(new, old, strict=True)], z=1.0)
 
 
 class _Means:
@@ -159,15 +155,13 @@ def polish(
             tell(f"polishing: edit {edits} taken ({what})")
             return
         values = checks.values[tree]
-        mean = math.fsum(values) / len(values)
-        half = Z95 * statistics.stdev(values) / math.sqrt(len(values)) if len(values) > 1 else 0.0
+        mean, half = mean_and_margin(values)
         tell(
             f"polishing: edit {edits} taken ({what}), best {mean:.2f} [{mean - half:.2f}, {mean + half:.2f}]"
             f" on {len(values)} ep"
         )
 
     while edits < rounds:
-        options = [option for option in neighbours(tree, leaves) if checker.is_valid(option)]
         if noisy:
             shorter = [option for option in removals(tree) if checker.is_valid(option)]
             if spent() + _prune_cost(shorter, first, checks, shortlist) > budget:
@@ -178,6 +172,7 @@ def polish(
                 tree, edits = chosen, edits + 1
                 taken("a node that changes nothing removed")
                 continue
+        options = [option for option in neighbours(tree, leaves) if checker.is_valid(option)]
         if spent() + _round_cost(options, first, second, checks, shortlist, noisy) > budget:
             break
         if not noisy:

@@ -58,7 +58,7 @@ from evobt.gp.selection import elites
 from evobt.gp.simplify import removals
 from evobt.gp.variation import MAX_ATTEMPTS, make_operators, make_tournament, make_variation
 from evobt.rng import RandomStream, mix64
-from evobt.stats import Z95, wilson_interval
+from evobt.stats import mean_and_margin, wilson_interval
 
 RACING_STREAM_SALT = 0x7AC1_0C5E
 SELECT_BASE = 1 << 40
@@ -409,9 +409,7 @@ class RacingSearch:
         tell(f"confirming the chosen tree ({tree_length(tree)} nodes) on {confirm} further unseen episodes")
         [(values, completed)] = self._score_on([tree], CONFIRM_BASE, confirm)
         spent += confirm
-        fitness = math.fsum(values) / confirm
-        spread = statistics.stdev(values) if confirm > 1 else 0.0
-        half = Z95 * spread / math.sqrt(confirm)
+        fitness, half = mean_and_margin(values)
         successes = sum(completed)
         return Conclusion(
             tree,
