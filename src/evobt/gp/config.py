@@ -31,14 +31,8 @@ from evobt.tasks.registry import load_task
 
 PRESETS: dict[str, dict[str, Any]] = {
     "racing": {
-        "search": "racing",
-        "generations": 8000,
-        "episode_budget": 7_000_000,
-        "migrate_every": 0,
-        "race_start": 5,
-        "race_step": 5,
-        "race_max": 200,
-        "restart_after": 150,
+        "search": "racing", "generations": 8000, "episode_budget": 7_000_000, "migrate_every": 0,
+        "race_start": 5, "race_step": 5, "race_max": 200, "restart_after": 150,
     },
     "paper": {"search": "paper-gp"},
     "authors-code": {"search": "paper-gp", "mutation_offspring": 4, "p_add": 0.5, "p_delete": 0.2, "p_change": 0.3},

@@ -326,12 +326,8 @@ class RacingSearch:
         everyone = cache.fitness_of([tree for island in world.islands for tree in island.trees])
         state.records.append(
             GenerationRecord(
-                state.generation,
-                cache.episodes,
-                state.best_fitness,
-                statistics.fmean(everyone),
-                tree_length(best),
-                wall_s,
+                state.generation, cache.episodes, state.best_fitness, statistics.fmean(everyone),
+                tree_length(best), wall_s,
             )
         )
 
@@ -399,7 +395,9 @@ class RacingSearch:
                 shorter = [option for option in removals(tree) if checker.is_valid(option)]
                 if not shorter:
                     break
-                option_means = [math.fsum(values) / count for values, _ in self._score_on(shorter, SELECT_BASE, count)]
+                option_means = [
+                    math.fsum(values) / count for values, _ in self._score_on(shorter, SELECT_BASE, count)
+                ]
                 spent += len(shorter) * count
                 (best,) = elites(option_means, 1)
                 if option_means[best] < mean:
