@@ -17,6 +17,7 @@ Validity is left to the caller's checker, as for removals.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from itertools import pairwise
 
 from evobt.genome.spans import child_starts, subtree_end
 from evobt.genome.tokens import UP, Tree, is_control
@@ -70,7 +71,7 @@ def swaps(tree: Tree) -> list[Tree]:
         if not is_control(token):
             continue
         starts = child_starts(tree, index)
-        for first, second in zip(starts, starts[1:], strict=False):
+        for first, second in pairwise(starts):
             middle = subtree_end(tree, second)
             found.append(tree[:first] + tree[second:middle] + tree[first:second] + tree[middle:])
     return found
