@@ -1,5 +1,6 @@
 /* The GP's offspring-making, compiled: the same draws and the same offspring as
- * evobt.gp.variation.PythonVariation, on trees of small integer token codes. The
+ * evobt.gp.variation.PythonVariation, and the same grafts and random trees as
+ * evobt.gp.newcomers.PythonNewcomers, on trees of small integer token codes. The
  * knockout tournament and the fitness cache's requests, which draw from the same
  * stream, are here too.
  *
@@ -317,6 +318,7 @@ typedef struct {
     double control_probability, condition_probability, change_below, add_below;
     Py_ssize_t crossover_parents, crossover_rounds, mutation_parents, mutation_offspring, max_attempts;
     uint8_t kind[MAX_CODES]; /* KIND_* of each code */
+    uint8_t question[MAX_CODES]; /* whether a code's token ends with "?" (random trees close no branch after one) */
     KnownSet known;          /* genomes found in known_source */
     PyObject *known_source;  /* the ``scored`` mapping they were found in */
     Py_ssize_t known_length; /* its length then */
@@ -731,34 +733,41 @@ static int make_mutants(Call *c, const double *fitness, Py_ssize_t count) {
     return 0;
 }
 
-/* Encodes the population; 1 if every tree is usable here, 0 if not, -1 on error. */
-static int encode_population(Call *c, PyObject *population) {
-    VariationObject *v = c->v;
+/* Encodes one tree (codes with SLACK room, hash); 1 if it is a well-formed tree of pool
+ * tokens, 0 if not, -1 on error. */
+static int encode_tree(const VariationObject *v, PyObject *tree, Genome *g) {
+    if (!PyTuple_Check(tree)) return 0;
+    Py_ssize_t size = PyTuple_GET_SIZE(tree);
+    if (size == 0) return 0;
+    g->codes = PyMem_Malloc(size + SLACK);
+    if (!g->codes) {
+        PyErr_NoMemory();
+        return -1;
+    }
+    g->size = size;
+    for (Py_ssize_t i = 0; i < size; i++) {
+        PyObject *code = PyDict_GetItemWithError(v->codes, PyTuple_GET_ITEM(tree, i));
+        if (!code) return PyErr_Occurred() ? -1 : 0;
+        g->codes[i] = (uint8_t)PyLong_AsLong(code);
+    }
+    if (!well_formed(g->codes, size)) return 0;
+    g->hash = hash_codes(g->codes, size);
+    return 1;
+}
+
+/* Encodes the population into ``present`` with scratch room for children up to
+ * ``extra`` tokens longer than two parents; 1 if every tree is usable here, 0 if not,
+ * -1 on error. */
+static int encode_population(Call *c, PyObject *population, Py_ssize_t extra) {
     Py_ssize_t n = c->population_size, longest = 1;
     for (Py_ssize_t k = 0; k < n; k++) {
-        PyObject *tree = PyList_GET_ITEM(population, k);
-        if (!PyTuple_Check(tree)) return 0;
-        Py_ssize_t size = PyTuple_GET_SIZE(tree);
-        if (size == 0) return 0;
         Genome *g = &c->population[k];
-        g->codes = PyMem_Malloc(size + SLACK);
-        if (!g->codes) {
-            PyErr_NoMemory();
-            return -1;
-        }
-        g->size = size;
-        for (Py_ssize_t i = 0; i < size; i++) {
-            PyObject *code = PyDict_GetItemWithError(v->codes, PyTuple_GET_ITEM(tree, i));
-            if (!code) return PyErr_Occurred() ? -1 : 0;
-            g->codes[i] = (uint8_t)PyLong_AsLong(code);
-        }
-        if (!well_formed(g->codes, size)) return 0;
-        g->hash = hash_codes(g->codes, size);
-        if (size > longest) longest = size;
+        int usable = encode_tree(c->v, PyList_GET_ITEM(population, k), g);
+        if (usable <= 0) return usable;
+        if (g->size > longest) longest = g->size;
     }
-    /* crossover children are at most as long as two parents; mutants add at most 3 tokens */
-    c->scratch_a = PyMem_Malloc(2 * longest + 8 + SLACK);
-    c->scratch_b = PyMem_Malloc(2 * longest + 8 + SLACK);
+    c->scratch_a = PyMem_Malloc(2 * longest + extra + SLACK);
+    c->scratch_b = PyMem_Malloc(2 * longest + extra + SLACK);
     if (!c->scratch_a || !c->scratch_b) {
         PyErr_NoMemory();
         return -1;
@@ -815,7 +824,8 @@ static PyObject *variation_offspring(VariationObject *v, PyObject *args) {
         goto done;
     }
     if (set_init(&c.present, expected) < 0) goto done;
-    int usable = encode_population(&c, population);
+    /* crossover children are at most as long as two parents; mutants add at most 3 tokens */
+    int usable = encode_population(&c, population, 8);
     if (usable < 0) goto done;
     if (!usable) {
         result = Py_None;
@@ -836,6 +846,264 @@ static PyObject *variation_offspring(VariationObject *v, PyObject *args) {
 done:
     release_call(&c);
     PyMem_Free(fitness);
+    return result;
+}
+
+/* ----- the racing search's newcomers: grafts and fresh random trees ----- */
+
+static inline uint8_t other_kind(uint8_t kind) { return kind == FAL ? SEQ : FAL; }
+
+/* grafting._subtree into out: ``root_kind`` over 1 to max_graft - 2 random leaves and an action. */
+static Py_ssize_t graft_piece(Call *c, uint8_t root_kind, Py_ssize_t max_graft, uint8_t *out) {
+    Py_ssize_t n_leaves = 1 + rng_below(&c->rng, max_graft - 2), k = 0;
+    out[k++] = root_kind;
+    for (Py_ssize_t leaf = 0; leaf < n_leaves; leaf++) out[k++] = random_leaf(c);
+    out[k++] = choose_action(c);
+    out[k++] = UPC;
+    return k;
+}
+
+/* grafting.graft into out (``piece`` is scratch): the new length, or -1 for None. */
+static Py_ssize_t graft_one(Call *c, const Genome *g, Py_ssize_t max_graft, uint8_t *out, uint8_t *piece) {
+    const uint8_t *t = g->codes;
+    Py_ssize_t n = g->size, k = 0, size;
+    if (rng_random(&c->rng) < 0.5) {
+        Py_ssize_t n_controls = 0;
+        for (Py_ssize_t node = 0; node < g->n_nodes; node++) n_controls += is_control(t[g->nodes[node]]);
+        if (!n_controls) return -1;
+        Py_ssize_t pick = rng_below(&c->rng, n_controls), parent = 0;
+        for (Py_ssize_t node = 0;; node++) {
+            if (is_control(t[g->nodes[node]]) && pick-- == 0) {
+                parent = g->nodes[node];
+                break;
+            }
+        }
+        /* the slots: before each child, and before the closing bracket */
+        Py_ssize_t n_slots = 1, slot = parent + 1;
+        for (; t[slot] != UPC; slot = g->ends[slot]) n_slots++;
+        pick = rng_below(&c->rng, n_slots);
+        for (slot = parent + 1; pick > 0; pick--) slot = g->ends[slot];
+        Py_ssize_t piece_size = graft_piece(c, other_kind(t[parent]), max_graft, piece);
+        k = put(out, k, t, 0, slot);
+        k = put(out, k, piece, 0, piece_size);
+        size = put(out, k, t, slot, n);
+    } else {
+        Py_ssize_t index = g->nodes[rng_below(&c->rng, g->n_nodes)], end = g->ends[index];
+        uint8_t kind = index ? other_kind(t[g->parents[index]]) : (uint8_t)rng_below(&c->rng, 2);
+        Py_ssize_t piece_size = graft_piece(c, other_kind(kind), max_graft, piece);
+        int piece_first = rng_random(&c->rng) < 0.5;
+        k = put(out, k, t, 0, index);
+        out[k++] = kind;
+        if (piece_first) {
+            k = put(out, k, piece, 0, piece_size);
+            k = put(out, k, t, index, end);
+        } else {
+            k = put(out, k, t, index, end);
+            k = put(out, k, piece, 0, piece_size);
+        }
+        out[k++] = UPC;
+        size = put(out, k, t, end, n);
+    }
+    if ((size == n && memcmp(out, t, (size_t)n) == 0) || !is_valid(c->v, out, size)) return -1;
+    return size;
+}
+
+static PyObject *variation_grafts(VariationObject *v, PyObject *args) {
+    PyObject *population, *fitness_in, *brood, *rng, *scored;
+    Py_ssize_t n_grafts, max_graft;
+    if (!PyArg_ParseTuple(args, "O!OnO!OOn", &PyList_Type, &population, &fitness_in, &n_grafts, &PyList_Type, &brood,
+                          &rng, &scored, &max_graft))
+        return NULL;
+    if (max_graft < 3) {
+        PyErr_SetString(PyExc_ValueError, "max_graft must be at least 3");
+        return NULL;
+    }
+    Py_ssize_t count = 0;
+    double *fitness = read_fitness(fitness_in, &count);
+    if (!fitness) return NULL;
+    PyObject *result = NULL;
+    Py_ssize_t n_brood = PyList_GET_SIZE(brood);
+    Genome *brood_genomes = PyMem_Calloc(n_brood ? n_brood : 1, sizeof(Genome));
+    uint8_t *piece = PyMem_Malloc(max_graft + 1 + SLACK);
+    Call c;
+    memset(&c, 0, sizeof(c));
+    c.v = v;
+    c.scored = scored;
+    c.population_size = PyList_GET_SIZE(population);
+    c.population = PyMem_Calloc(count ? count : 1, sizeof(Genome));
+    c.work = PyMem_Malloc(sizeof(Py_ssize_t) * (3 * count + 2));
+    if (!brood_genomes || !piece || !c.population || !c.work) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    if (count != c.population_size) {
+        result = Py_None;
+        Py_INCREF(result);
+        goto done;
+    }
+    if (set_init(&c.present, count + n_brood + n_grafts) < 0) goto done;
+    /* a graft adds at most max_graft + 3 tokens to its parent */
+    int usable = encode_population(&c, population, max_graft + 3);
+    for (Py_ssize_t k = 0; usable > 0 && k < n_brood; k++) {
+        Genome *g = &brood_genomes[k];
+        usable = encode_tree(v, PyList_GET_ITEM(brood, k), g);
+        if (usable > 0 && !set_contains(&c.present, g->codes, g->size, g->hash)) set_add(&c.present, g);
+    }
+    if (usable < 0) goto done;
+    if (!usable) {
+        result = Py_None;
+        Py_INCREF(result);
+        goto done;
+    }
+    if (track_scored(v, scored) < 0 || read_state(rng, &c.rng) < 0) goto done;
+    int failed = tournament(fitness, count, n_grafts, &c.rng, c.work) < 0;
+    Py_ssize_t *parents = failed ? NULL : PyMem_Malloc(sizeof(Py_ssize_t) * n_grafts);
+    if (!failed && !parents) {
+        PyErr_NoMemory();
+        failed = 1;
+    }
+    if (!failed) memcpy(parents, c.work, sizeof(Py_ssize_t) * n_grafts);
+    for (Py_ssize_t p = 0; !failed && p < n_grafts; p++) {
+        Genome *parent = &c.population[parents[p]];
+        if (parent_ready(parent) < 0) {
+            failed = 1;
+            break;
+        }
+        for (Py_ssize_t attempt = 0; attempt < v->max_attempts; attempt++) {
+            Py_ssize_t size = graft_one(&c, parent, max_graft, c.scratch_a, piece);
+            if (size < 0) continue;
+            uint64_t hash = hash_codes(c.scratch_a, size);
+            if (set_contains(&c.present, c.scratch_a, size, hash)) continue;
+            PyObject *tuple;
+            int refused = in_scored(&c, c.scratch_a, size, hash, &tuple);
+            if (refused != 0) {
+                Py_XDECREF(tuple);
+                failed = refused < 0;
+                if (failed) break;
+                continue;
+            }
+            failed = keep_child(&c, c.scratch_a, size, hash, tuple) < 0;
+            break;
+        }
+    }
+    PyMem_Free(parents);
+    /* the stream advanced by every draw made, as the Python definition's would */
+    if (write_state(rng, &c.rng) < 0 || failed) goto done;
+    result = children_list(&c, 0, c.n_children);
+done:
+    for (Py_ssize_t k = 0; brood_genomes && k < n_brood; k++) PyMem_Free(brood_genomes[k].codes);
+    PyMem_Free(brood_genomes);
+    PyMem_Free(piece);
+    release_call(&c);
+    PyMem_Free(fitness);
+    return result;
+}
+
+/* Operators._grow into out (``open`` is scratch for the open control nodes). */
+static Py_ssize_t grow(Call *c, Py_ssize_t length, uint8_t *out, uint8_t *open) {
+    uint8_t root = (uint8_t)rng_below(&c->rng, 2);
+    Py_ssize_t k = 0, depth = 0;
+    out[k++] = root;
+    open[depth++] = root;
+    for (Py_ssize_t remaining = length - 1; remaining > 0; remaining--) {
+        if (remaining >= 2 && rng_random(&c->rng) < c->v->control_probability / 2) {
+            uint8_t kind = other_kind(open[depth - 1]);
+            out[k++] = kind;
+            open[depth++] = kind;
+            continue;
+        }
+        uint8_t leaf = remaining == 1 ? choose_action(c) : random_leaf(c);
+        out[k++] = leaf;
+        if (depth > 1 && rng_random(&c->rng) < 0.3 && !c->v->question[leaf]) {
+            out[k++] = UPC;
+            depth--;
+        }
+    }
+    for (; depth > 0; depth--) out[k++] = UPC;
+    return k;
+}
+
+/* Operators.random_tree into out. */
+static Py_ssize_t random_tree(Call *c, Py_ssize_t length, uint8_t *out, uint8_t *open) {
+    if (length == 1) {
+        out[0] = choose_action(c);
+        return 1;
+    }
+    for (;;) {
+        Py_ssize_t size = grow(c, length, out, open);
+        if (is_valid(c->v, out, size)) return size;
+    }
+}
+
+static PyObject *variation_random_trees(VariationObject *v, PyObject *args) {
+    PyObject *initial, *rng, *scored;
+    Py_ssize_t total, length;
+    if (!PyArg_ParseTuple(args, "O!nnOO", &PyList_Type, &initial, &total, &length, &rng, &scored)) return NULL;
+    if (length < 1) {
+        PyErr_SetString(PyExc_ValueError, "length must be at least 1");
+        return NULL;
+    }
+    PyObject *result = NULL;
+    uint8_t *open = PyMem_Malloc(length + SLACK);
+    Call c;
+    memset(&c, 0, sizeof(c));
+    c.v = v;
+    c.scored = scored;
+    c.population_size = PyList_GET_SIZE(initial);
+    c.population = PyMem_Calloc(c.population_size ? c.population_size : 1, sizeof(Genome));
+    if (!open || !c.population) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    Py_ssize_t fresh = total > c.population_size ? total - c.population_size : 0;
+    if (set_init(&c.present, c.population_size + fresh) < 0) goto done;
+    /* a random tree has ``length`` nodes and at most as many closing brackets */
+    int usable = encode_population(&c, initial, 2 * length);
+    if (usable < 0) goto done;
+    if (!usable) {
+        result = Py_None;
+        Py_INCREF(result);
+        goto done;
+    }
+    if (track_scored(v, scored) < 0 || read_state(rng, &c.rng) < 0) goto done;
+    Py_ssize_t attempts = v->max_attempts > 0 ? v->max_attempts : 1;
+    int failed = 0;
+    for (Py_ssize_t made = 0; !failed && made < fresh; made++) {
+        Py_ssize_t size = 0;
+        uint64_t hash = 0;
+        PyObject *tuple = NULL;
+        for (Py_ssize_t attempt = 0; attempt < attempts; attempt++) {
+            size = random_tree(&c, length, c.scratch_a, open);
+            hash = hash_codes(c.scratch_a, size);
+            if (set_contains(&c.present, c.scratch_a, size, hash)) continue;
+            int refused = in_scored(&c, c.scratch_a, size, hash, &tuple);
+            if (refused == 0) break;
+            Py_XDECREF(tuple);
+            tuple = NULL;
+            if (refused < 0) {
+                failed = 1;
+                break;
+            }
+        }
+        if (failed) break;
+        /* the last draw is kept even if refused, as in the Python definition */
+        if (!tuple) tuple = make_tuple(v, c.scratch_a, size);
+        failed = !tuple || keep_child(&c, c.scratch_a, size, hash, tuple) < 0;
+    }
+    if (write_state(rng, &c.rng) < 0 || failed) goto done;
+    result = PyList_New(c.population_size + c.n_children);
+    for (Py_ssize_t k = 0; result && k < c.population_size; k++) {
+        PyObject *tree = PyList_GET_ITEM(initial, k);
+        Py_INCREF(tree);
+        PyList_SET_ITEM(result, k, tree);
+    }
+    for (Py_ssize_t k = 0; result && k < c.n_children; k++) {
+        Py_INCREF(c.children[k]->tuple);
+        PyList_SET_ITEM(result, c.population_size + k, c.children[k]->tuple);
+    }
+done:
+    PyMem_Free(open);
+    release_call(&c);
     return result;
 }
 
@@ -903,6 +1171,10 @@ static PyObject *variation_new(PyTypeObject *type, PyObject *args, PyObject *kwa
     v->mutation_offspring = mo;
     v->max_attempts = attempts;
     v->known.mask = -1;
+    for (Py_ssize_t k = 0; k < n_tokens; k++) {
+        Py_ssize_t length = PyUnicode_GET_LENGTH(PyTuple_GET_ITEM(tokens, k));
+        v->question[k] = length > 0 && PyUnicode_READ_CHAR(PyTuple_GET_ITEM(tokens, k), length - 1) == '?';
+    }
     for (Py_ssize_t k = 0; k < MAX_CODES; k++)
         v->kind[k] = k <= FAL                      ? KIND_CONTROL
                      : k == UPC                    ? KIND_UP
@@ -923,6 +1195,12 @@ static PyMethodDef variation_methods[] = {
     {"offspring", (PyCFunction)variation_offspring, METH_VARARGS,
      "offspring(population, fitness, rng, scored) -> (crossover children, mutation children), or None when a "
      "population tree is not a well-formed tree of pool tokens (nothing drawn then)"},
+    {"grafts", (PyCFunction)variation_grafts, METH_VARARGS,
+     "grafts(population, fitness, count, brood, rng, scored, max_graft) -> the graft children of count "
+     "tournament-chosen parents, as evobt.gp.newcomers.PythonNewcomers.grafts, or None as for offspring"},
+    {"random_trees", (PyCFunction)variation_random_trees, METH_VARARGS,
+     "random_trees(initial, total, length, rng, scored) -> initial, then fresh random trees up to total, as "
+     "evobt.gp.newcomers.PythonNewcomers.random_trees, or None when an initial tree is not of pool tokens"},
     {NULL, NULL, 0, NULL},
 };
 
@@ -1005,7 +1283,7 @@ static PyMethodDef module_methods[] = {
 };
 
 static struct PyModuleDef module = {
-    PyModuleDef_HEAD_INIT, "_variation", "The GP's inner loops (offspring, tournament, cache requests), compiled.", -1,
+    PyModuleDef_HEAD_INIT, "_variation", "The GP's inner loops (offspring, newcomers, tournament, cache requests), compiled.", -1,
     module_methods,
 };
 

@@ -1,4 +1,5 @@
-"""The compiled variation: :class:`~evobt.gp.variation.PythonVariation`'s offspring, in C.
+"""The compiled variation: :class:`~evobt.gp.variation.PythonVariation`'s offspring, and the
+racing search's newcomers (:class:`~evobt.gp.newcomers.PythonNewcomers`), in C.
 
 Same population, fitness, random stream and ``scored`` mapping give the same crossover
 and mutation children, in the same order, and leave the stream in the same state (the
@@ -25,6 +26,9 @@ from evobt.fast import _variation as _c
 from evobt.genome.tokens import FALLBACK, SEQUENCE, UP, Tree
 from evobt.gp.compiled import register_compiled
 from evobt.gp.config import LearnConfig
+from evobt.gp.grafting import MAX_GRAFT
+from evobt.gp.newcomers import PythonNewcomers
+from evobt.gp.operators import Operators
 from evobt.gp.variation import MAX_ATTEMPTS, PythonVariation
 from evobt.rng import RandomStream
 
@@ -46,26 +50,30 @@ request_all = _c.request_all
 :meth:`evobt.gp.cache.FitnessCache.request_all` on the cache's dicts and pending list."""
 
 
+def _compiled(config: LearnConfig, operators: Operators) -> _c.Variation:
+    """The C object of one configuration's operators (its pool, probabilities and counts)."""
+    tokens = (SEQUENCE, FALLBACK, UP, *operators.conditions, *operators.actions)
+    return _c.Variation(
+        tokens,
+        len(operators.conditions),
+        operators.control_probability,
+        operators.condition_probability,
+        config.p_change,
+        config.p_change + config.p_add,
+        config.crossover_parents,
+        config.crossover_rounds,
+        config.mutation_parents,
+        config.mutation_offspring,
+        MAX_ATTEMPTS,
+    )
+
+
 class CompiledVariation:
     """The offspring rules of :mod:`evobt.gp.variation`, compiled."""
 
     def __init__(self, config: LearnConfig, conditions: tuple[str, ...], actions: tuple[str, ...]) -> None:
         self._python = PythonVariation(config, conditions, actions)
-        operators = self._python.operators
-        tokens = (SEQUENCE, FALLBACK, UP, *operators.conditions, *operators.actions)
-        self._c = _c.Variation(
-            tokens,
-            len(operators.conditions),
-            operators.control_probability,
-            operators.condition_probability,
-            config.p_change,
-            config.p_change + config.p_add,
-            config.crossover_parents,
-            config.crossover_rounds,
-            config.mutation_parents,
-            config.mutation_offspring,
-            MAX_ATTEMPTS,
-        )
+        self._c = _compiled(config, self._python.operators)
 
     def offspring(
         self, population: list[Tree], fitness: Sequence[float], rng: RandomStream, scored: Mapping[Tree, int] | None
@@ -73,6 +81,38 @@ class CompiledVariation:
         made = self._c.offspring(population if type(population) is list else list(population), fitness, rng, scored)
         if made is None:
             return self._python.offspring(population, list(fitness), rng, scored)
+        return made
+
+
+class CompiledNewcomers:
+    """The racing search's newcomers (:mod:`evobt.gp.newcomers`), compiled."""
+
+    def __init__(self, config: LearnConfig, conditions: tuple[str, ...], actions: tuple[str, ...]) -> None:
+        self._python = PythonNewcomers(config, conditions, actions)
+        self._c = _compiled(config, self._python.operators)
+
+    def grafts(
+        self,
+        population: list[Tree],
+        fitness: Sequence[float],
+        count: int,
+        brood: list[Tree],
+        rng: RandomStream,
+        scored: Mapping[Tree, int],
+    ) -> list[Tree]:
+        if not count:
+            return []
+        made = self._c.grafts(list(population), fitness, count, list(brood), rng, scored, MAX_GRAFT)
+        if made is None:
+            return self._python.grafts(population, fitness, count, brood, rng, scored)
+        return made
+
+    def random_trees(
+        self, initial: Sequence[Tree], total: int, length: int, rng: RandomStream, scored: Mapping[Tree, int]
+    ) -> list[Tree]:
+        made = self._c.random_trees(list(initial), total, length, rng, scored)
+        if made is None:
+            return self._python.random_trees(initial, total, length, rng, scored)
         return made
 
 

@@ -1,7 +1,8 @@
 """The switch between the GP's compiled inner loops and their Python definitions.
 
 :mod:`evobt.fast.variation` (a C extension, where built) holds compiled versions of the
-variation, the knockout tournament and the fitness cache's requests; each gives the
+variation, the racing search's newcomers, the knockout tournament and the fitness cache's
+requests; each gives the
 results and the random draws of its Python definition. evobt.gp sits below evobt.fast
 and never imports it: the compiled module registers itself here when imported, and
 ``import evobt`` (run before any of its modules) imports it, so every process has it
@@ -22,7 +23,8 @@ _registered: ModuleType | None = None
 
 
 def register_compiled(module: ModuleType) -> None:
-    """Make ``module`` (``tournament``, ``request_all``, ``CompiledVariation``) the compiled loops."""
+    """Make ``module`` (``tournament``, ``request_all``, ``CompiledVariation``, ``CompiledNewcomers``) the
+    compiled loops."""
     global _registered
     _registered = module
 

@@ -51,12 +51,12 @@ from typing import Any
 from evobt.genome.tokens import UP, Tree, tree_length
 from evobt.gp.cache import BatchScorer, FitnessCache
 from evobt.gp.config import LearnConfig
-from evobt.gp.grafting import graft
+from evobt.gp.newcomers import make_newcomers
 from evobt.gp.polish import polish
 from evobt.gp.search import Clock, Conclusion, GenerationRecord, SearchState, reached_end
 from evobt.gp.selection import elites
 from evobt.gp.simplify import removals
-from evobt.gp.variation import MAX_ATTEMPTS, make_operators, make_tournament, make_variation
+from evobt.gp.variation import make_operators, make_tournament, make_variation
 from evobt.rng import RandomStream, mix64
 from evobt.stats import mean_and_margin, wilson_interval
 
@@ -135,6 +135,7 @@ class RacingSearch:
         self.max_count = config.race_max if noisy else 1
         self.settled_count = max(self.start_count, self.max_count // 4)
         self.variation = make_variation(config, conditions, actions)
+        self.newcomers = make_newcomers(config, conditions, actions)
         self.tournament = make_tournament()
         self.operators = make_operators(config, conditions, actions, RandomStream(0))
 
@@ -213,35 +214,15 @@ class RacingSearch:
     def _random_trees(self, rng: RandomStream, cache: FitnessCache, initial: Sequence[Tree] = ()) -> list[Tree]:
         """``initial``, then distinct random trees never scored before up to the population
         size, each scheduled for its first race."""
-        self.operators.rng = rng
-        trees = list(initial)
-        chosen = set(trees)
-        for _ in range(self.config.population - len(trees)):
-            for _ in range(MAX_ATTEMPTS):
-                tree = self.operators.random_tree(self.config.initial_length)
-                if tree not in chosen and tree not in cache.counts:
-                    break
-            chosen.add(tree)
-            trees.append(tree)
+        config = self.config
+        trees = self.newcomers.random_trees(initial, config.population, config.initial_length, rng, cache.counts)
         cache.request_up_to(trees, self.start_count)
         return trees
 
     def _grafts(self, island: Island, brood: list[Tree], rng: RandomStream, cache: FitnessCache) -> list[Tree]:
         """``grafts`` offspring of tournament-chosen parents, never a genome present or scored."""
         count = min(self.config.grafts, len(island.trees))
-        if not count:
-            return []
-        self.operators.rng = rng
-        present = set(island.trees) | set(brood)
-        children = []
-        for parent in self.tournament(island.fitness, count, rng):
-            for _ in range(MAX_ATTEMPTS):
-                child = graft(self.operators, island.trees[parent])
-                if child is not None and child not in present and child not in cache.counts:
-                    children.append(child)
-                    present.add(child)
-                    break
-        return children
+        return self.newcomers.grafts(island.trees, island.fitness, count, brood, rng, cache.counts)
 
     def _select(self, island: Island, brood: list[Tree], brood_fitness: list[float], rng: RandomStream) -> None:
         """The paper's survivor rule: elites, then a tournament over parents and offspring."""
