@@ -211,6 +211,42 @@ def test_compiled_cache_requests_draw_and_schedule_like_the_python_loop(reevalua
     assert highest >= 2 if reevaluate else highest == 1
 
 
+def test_compiled_range_requests_and_sums_are_the_python_ones_bit_for_bit() -> None:
+    """Ranges asked for in any order, a genome asked again before scoring, values whose sum
+    depends on the order of the additions: the compiled cache ends with the same floats."""
+    rng = random.Random(7)
+    trees = [("s(", "up", action, ")") for action in pool("scenario1").vocabulary.actions] + [("down",), ("up",)]
+
+    def scorer(genomes, episodes):
+        return [
+            0.1 * len(genome) + 1e-3 * episode + 1e12 * (episode % 3)
+            for genome, episode in zip(genomes, episodes, strict=True)
+        ], [True] * len(genomes)
+
+    caches = [FitnessCache(scorer, reevaluate=True, compiled=flag) for flag in (False, True)]
+    for _ in range(200):
+        for _ in range(rng.randint(0, 4)):
+            genomes = [rng.choice(trees) for _ in range(rng.randint(0, 6))]
+            evaluations = rng.randint(1, 40)
+            if rng.random() < 0.3:
+                stream_state = rng.getrandbits(64)
+                for cache in caches:
+                    cache.request_all(genomes[:2], RandomStream(stream_state))
+            for cache in caches:
+                cache.request_up_to(genomes, evaluations)
+        python, fast = caches
+        assert fast._ranges == python._ranges and fast._pending == python._pending
+        for cache in caches:
+            cache.resolve()
+        assert (fast.counts, fast.sums, fast.squares, fast.episodes) == (
+            python.counts,
+            python.sums,
+            python.squares,
+            python.episodes,
+        )
+    assert max(caches[0].counts.values()) >= 30
+
+
 def test_make_variation_prefers_the_compiled_one_unless_told(monkeypatch: pytest.MonkeyPatch) -> None:
     config = make_config({})
     vocabulary = pool("scenario1").vocabulary

@@ -1274,11 +1274,108 @@ static PyObject *py_request_all(PyObject *self, PyObject *args) {
     Py_RETURN_NONE;
 }
 
+/* FitnessCache.request_up_to: what each genome lacks of ``evaluations``, as one range. */
+static PyObject *py_request_up_to(PyObject *self, PyObject *args) {
+    PyObject *counts, *sums, *ranges, *genomes;
+    long long evaluations;
+    if (!PyArg_ParseTuple(args, "O!O!O!OL", &PyDict_Type, &counts, &PyDict_Type, &sums, &PyList_Type, &ranges,
+                          &genomes, &evaluations))
+        return NULL;
+    PyObject *seq = PySequence_Fast(genomes, "genomes must be a sequence");
+    if (!seq) return NULL;
+    PyObject *zero = PyFloat_FromDouble(0.0);
+    PyObject *target = PyLong_FromLongLong(evaluations);
+    int failed = !zero || !target;
+    for (Py_ssize_t k = 0; !failed && k < PySequence_Fast_GET_SIZE(seq); k++) {
+        PyObject *genome = PySequence_Fast_GET_ITEM(seq, k);
+        PyObject *known = PyDict_GetItemWithError(counts, genome);
+        long long count = 0;
+        if (known) count = PyLong_AsLongLong(known);
+        if (PyErr_Occurred()) {
+            failed = 1;
+            break;
+        }
+        if (count >= evaluations) continue;
+        PyObject *entry = Py_BuildValue("(OLO)", genome, count, target);
+        failed = !entry || PyDict_SetItem(counts, genome, target) < 0 ||
+                 (!count && !PyDict_SetDefault(sums, genome, zero)) || PyList_Append(ranges, entry) < 0;
+        Py_XDECREF(entry);
+    }
+    Py_XDECREF(zero);
+    Py_XDECREF(target);
+    Py_DECREF(seq);
+    if (failed) return NULL;
+    Py_RETURN_NONE;
+}
+
+/* FitnessCache.resolve's sums over its ranges: for each (genome, start, stop) in turn,
+ * the next stop - start values of ``fitness`` from ``position`` are added one by one to
+ * sums[genome], and their squares to squares[genome] (0.0 if absent), in that order. */
+static PyObject *py_add_ranges(PyObject *self, PyObject *args) {
+    PyObject *sums, *squares, *ranges, *fitness_in;
+    Py_ssize_t position;
+    if (!PyArg_ParseTuple(args, "O!O!O!On", &PyDict_Type, &sums, &PyDict_Type, &squares, &PyList_Type, &ranges,
+                          &fitness_in, &position))
+        return NULL;
+    PyObject *fitness = PySequence_Fast(fitness_in, "fitness must be a sequence");
+    if (!fitness) return NULL;
+    Py_ssize_t n_values = PySequence_Fast_GET_SIZE(fitness);
+    int failed = 0;
+    for (Py_ssize_t r = 0; !failed && r < PyList_GET_SIZE(ranges); r++) {
+        PyObject *genome;
+        long long start, stop;
+        if (!PyArg_ParseTuple(PyList_GET_ITEM(ranges, r), "OLL", &genome, &start, &stop)) {
+            failed = 1;
+            break;
+        }
+        if (stop - start > n_values - position) {
+            PyErr_SetString(PyExc_ValueError, "fewer values than the ranges need");
+            failed = 1;
+            break;
+        }
+        PyObject *held = PyDict_GetItemWithError(sums, genome);
+        if (!held) {
+            if (!PyErr_Occurred()) PyErr_SetObject(PyExc_KeyError, genome);
+            failed = 1;
+            break;
+        }
+        double total = PyFloat_AsDouble(held), square = 0.0;
+        PyObject *held_square = PyDict_GetItemWithError(squares, genome);
+        if (held_square) square = PyFloat_AsDouble(held_square);
+        if (PyErr_Occurred()) {
+            failed = 1;
+            break;
+        }
+        for (long long k = start; k < stop; k++) {
+            double value = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(fitness, position++));
+            if (value == -1.0 && PyErr_Occurred()) {
+                failed = 1;
+                break;
+            }
+            total += value;
+            square += value * value;
+        }
+        if (failed) break;
+        PyObject *new_total = PyFloat_FromDouble(total), *new_square = PyFloat_FromDouble(square);
+        failed = !new_total || !new_square || PyDict_SetItem(sums, genome, new_total) < 0 ||
+                 PyDict_SetItem(squares, genome, new_square) < 0;
+        Py_XDECREF(new_total);
+        Py_XDECREF(new_square);
+    }
+    Py_DECREF(fitness);
+    if (failed) return NULL;
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef module_methods[] = {
     {"tournament", py_tournament, METH_VARARGS,
      "tournament(fitness, n_winners, rng) -> winner indices, as evobt.gp.selection.tournament"},
     {"request_all", py_request_all, METH_VARARGS,
      "request_all(counts, sums, pending, genomes, rng, reevaluate): FitnessCache.request_all on its dicts and list"},
+    {"request_up_to", py_request_up_to, METH_VARARGS,
+     "request_up_to(counts, sums, ranges, genomes, evaluations): FitnessCache.request_up_to on its dicts and list"},
+    {"add_ranges", py_add_ranges, METH_VARARGS,
+     "add_ranges(sums, squares, ranges, fitness, position): FitnessCache.resolve's sums over its ranges"},
     {NULL, NULL, 0, NULL},
 };
 

@@ -48,6 +48,12 @@ tournament = _c.tournament
 request_all = _c.request_all
 """``request_all(counts, sums, pending, genomes, rng, reevaluate)``: the loop of
 :meth:`evobt.gp.cache.FitnessCache.request_all` on the cache's dicts and pending list."""
+request_up_to = _c.request_up_to
+"""``request_up_to(counts, sums, ranges, genomes, evaluations)``: the loop of
+:meth:`evobt.gp.cache.FitnessCache.request_up_to` on the cache's dicts and ranges."""
+add_ranges = _c.add_ranges
+"""``add_ranges(sums, squares, ranges, fitness, position)``: the sums that
+:meth:`evobt.gp.cache.FitnessCache.resolve` adds up over its ranges, in the same order."""
 
 
 def _compiled(config: LearnConfig, operators: Operators) -> _c.Variation:

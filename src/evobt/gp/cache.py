@@ -43,7 +43,7 @@ class FitnessCache:
         self._pending: list[tuple[Tree, int]] = []
         self._ranges: list[tuple[Tree, int, int]] = []
         fast = compiled_module(compiled)
-        self._compiled_requests = None if fast is None else fast.request_all
+        self._compiled = fast
 
     def request(self, genome: Tree, rng: RandomStream) -> None:
         """Schedule an evaluation if the genome is new, or if the 1/n² draw says so."""
@@ -54,8 +54,8 @@ class FitnessCache:
 
         The compiled loop, where built, does the same on the same dicts.
         """
-        if self._compiled_requests is not None and type(self.counts) is dict and type(self.sums) is dict:
-            self._compiled_requests(self.counts, self.sums, self._pending, genomes, rng, self.reevaluate)
+        if self._compiled is not None and self._plain_dicts():
+            self._compiled.request_all(self.counts, self.sums, self._pending, genomes, rng, self.reevaluate)
             return
         counts = self.counts
         sums = self.sums
@@ -76,7 +76,11 @@ class FitnessCache:
         Its missing evaluations are episodes ``count .. evaluations - 1``, so two genomes
         brought to the same count have met the same episodes (common random numbers).
         They are kept as one range per genome, and scored after the single requests.
+        The compiled loop, where built, does the same on the same dicts.
         """
+        if self._compiled is not None and self._plain_dicts():
+            self._compiled.request_up_to(self.counts, self.sums, self._ranges, genomes, evaluations)
+            return
         counts = self.counts
         sums = self.sums
         ranges = self._ranges
@@ -105,20 +109,27 @@ class FitnessCache:
         for genome, value in zip(genomes[:single], fitness[:single], strict=True):
             sums[genome] += value
             squares[genome] = squares.get(genome, 0.0) + value * value
-        position = single
-        for genome, start, stop in self._ranges:
-            total = sums[genome]
-            square = squares.get(genome, 0.0)
-            for value in fitness[position : position + stop - start]:  # in order, as one by one
-                total += value
-                square += value * value
-            sums[genome] = total
-            squares[genome] = square
-            position += stop - start
+        if self._compiled is not None and self._plain_dicts():
+            self._compiled.add_ranges(sums, squares, self._ranges, fitness, single)
+        else:
+            position = single
+            for genome, start, stop in self._ranges:
+                total = sums[genome]
+                square = squares.get(genome, 0.0)
+                for value in fitness[position : position + stop - start]:  # in order, as one by one
+                    total += value
+                    square += value * value
+                sums[genome] = total
+                squares[genome] = square
+                position += stop - start
         self.touched.update(genomes)
         self.episodes += len(genomes)
         self._pending.clear()
         self._ranges.clear()
+
+    def _plain_dicts(self) -> bool:
+        """Whether the entries are plain dicts, which the compiled loops work on (a test may swap in others)."""
+        return type(self.counts) is dict and type(self.sums) is dict and type(self.squares) is dict
 
     def fitness(self, genome: Tree) -> float:
         return self.sums[genome] / self.counts[genome]

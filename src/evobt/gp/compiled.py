@@ -2,8 +2,8 @@
 
 :mod:`evobt.fast.variation` (a C extension, where built) holds compiled versions of the
 variation, the racing search's newcomers, the knockout tournament and the fitness cache's
-requests; each gives the
-results and the random draws of its Python definition. evobt.gp sits below evobt.fast
+requests and sums; each gives the results and the random draws of its Python
+definition. evobt.gp sits below evobt.fast
 and never imports it: the compiled module registers itself here when imported, and
 ``import evobt`` (run before any of its modules) imports it, so every process has it
 where it is built. It is used unless the environment variable ``EVOBT_VARIATION=python``
@@ -23,8 +23,8 @@ _registered: ModuleType | None = None
 
 
 def register_compiled(module: ModuleType) -> None:
-    """Make ``module`` (``tournament``, ``request_all``, ``CompiledVariation``, ``CompiledNewcomers``) the
-    compiled loops."""
+    """Make ``module`` (``tournament``, ``request_all``, ``request_up_to``, ``add_ranges``,
+    ``CompiledVariation``, ``CompiledNewcomers``) the compiled loops."""
     global _registered
     _registered = module
 
