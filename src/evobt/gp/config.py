@@ -2,8 +2,10 @@
 
 Defaults are the paper's Table I. Presets: ``racing`` (evobt's search), ``plan-racing``
 (the racing search starting from the planner's tree, for tasks that declare
-preconditions and effects), ``plan-racing-polish`` (the default: ``plan-racing`` whose
-chosen tree is polished by a local search, :mod:`evobt.gp.polish`), ``paper`` (the
+preconditions and effects), ``plan-racing-polish`` (``plan-racing`` whose chosen tree
+is polished by a local search, :mod:`evobt.gp.polish`), ``plan-racing-polish-branches``
+(the default: the same, its polishing also trying guarded branches, on as many episodes
+as the evolution spent at most), ``paper`` (the
 paper's GP) and ``authors-code`` (the variant of the authors' main script: 4 offspring
 per mutation parent; mutation 50 % add, 20 % delete, 30 % change). A configuration is
 plain data: it is written to ``config.toml`` in the run folder and can be read back with
@@ -39,7 +41,8 @@ PRESETS: dict[str, dict[str, Any]] = {
 }
 PRESETS["plan-racing"] = {**PRESETS["racing"], "start_from_plan": True}
 PRESETS["plan-racing-polish"] = {**PRESETS["plan-racing"], "polish_edits": 20, "simplify": False}
-DEFAULT_PRESET = "plan-racing-polish"
+PRESETS["plan-racing-polish-branches"] = {**PRESETS["plan-racing-polish"], "polish_branches": True, "polish_share": 1.0}
+DEFAULT_PRESET = "plan-racing-polish-branches"
 SEARCH_NAMES = ("racing", "paper-gp")
 
 
@@ -93,6 +96,9 @@ class LearnConfig:
     polish_screen: int = 500
     polish_check: int = 20000
     polish_shortlist: int = 5
+    # when no single edit passes, polishing tries a guarded action (a condition and an action
+    # in a new branch) at every place, in one more round (evobt.gp.polish)
+    polish_branches: bool = False
     # trees that join generation 0 (text forms, distinct); random trees fill the rest
     initial_trees: tuple[str, ...] = ()
     # with no initial trees given: start from the planner's tree when the task declares
@@ -150,7 +156,8 @@ class LearnConfig:
         """Plain values, as ``config.toml`` and checkpoints hold them. ``initial_trees`` is
         left out when empty, so that a run without initial trees writes the configuration
         that folders written before the field existed hold (and those folders resume); so
-        are ``start_from_plan`` when false and the polishing fields when it is off."""
+        are ``start_from_plan`` when false, the polishing fields when it is off and
+        ``polish_branches`` when false."""
         values = asdict(self)
         trees = values.pop("initial_trees")
         if trees:
@@ -160,10 +167,14 @@ class LearnConfig:
         if not values["polish_edits"]:
             for name in POLISH_FIELDS:
                 del values[name]
+        if not values.get("polish_branches", True):
+            del values["polish_branches"]
         return values
 
 
-POLISH_FIELDS = ("polish_edits", "polish_share", "polish_screen", "polish_check", "polish_shortlist")
+POLISH_FIELDS = (
+    "polish_edits", "polish_share", "polish_screen", "polish_check", "polish_shortlist", "polish_branches",
+)
 _INT_FIELDS = {f.name for f in fields(LearnConfig) if f.type in ("int", int)}
 _FLOAT_FIELDS = {f.name for f in fields(LearnConfig) if f.type in ("float", float)}
 _PROBABILITIES = (
@@ -207,7 +218,7 @@ def _check(config: LearnConfig, task: Task) -> None:
         ):
             raise EvobtError(f"{name} must be a finite number, not {value!r}")
         object.__setattr__(config, name, float(value))
-    for name in ("reevaluate", "fresh_offspring", "simplify", "start_from_plan"):
+    for name in ("reevaluate", "fresh_offspring", "simplify", "start_from_plan", "polish_branches"):
         if not isinstance(getattr(config, name), bool):
             raise EvobtError(f"{name} must be true or false")
     for name in ("faults", "pool", "preset", "search"):

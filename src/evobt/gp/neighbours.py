@@ -11,6 +11,10 @@ on the same episodes. The edits:
 - *move* a subtree (a leaf or a whole branch) to any other place among any node's children;
 - *swap* two neighbouring children of a control node.
 
+One more kind, :func:`guarded_branches`, adds two leaves at once: a condition and an
+action in a new branch. It is not one edit, and a search that lists it (polishing, when
+one edit no longer helps) lists it apart.
+
 Validity is left to the caller's checker, as for removals.
 """
 
@@ -20,7 +24,7 @@ from collections.abc import Sequence
 from itertools import pairwise
 
 from evobt.genome.spans import child_starts, subtree_end
-from evobt.genome.tokens import UP, Tree, is_control
+from evobt.genome.tokens import FALLBACK, SEQUENCE, UP, Tree, is_control
 from evobt.gp.simplify import removals
 
 
@@ -74,6 +78,26 @@ def swaps(tree: Tree) -> list[Tree]:
         for first, second in pairwise(starts):
             middle = subtree_end(tree, second)
             found.append(tree[:first] + tree[second:middle] + tree[first:second] + tree[middle:])
+    return found
+
+
+def guarded_branches(tree: Tree, conditions: Sequence[str], actions: Sequence[str]) -> list[Tree]:
+    """Each guarded action inserted at each child slot of ``tree``: under a Fallback
+    ``s( c a )`` (do ``a`` when ``c`` holds), under a Sequence ``f( c a )`` (do ``a``
+    unless ``c`` holds), for every condition ``c`` and action ``a``.
+
+    Why: the branches that make a tree handle one more case ("if table 1 was searched, go
+    to table 2") are of this shape; the one-leaf edits reach them only through a
+    half-built branch that scores worse, so a local search never crosses to them.
+    """
+    found = []
+    for index, token in enumerate(tree):
+        if not is_control(token):
+            continue
+        kind = SEQUENCE if token == FALLBACK else FALLBACK
+        branches = [(kind, condition, action, UP) for condition in conditions for action in actions]
+        for slot in [*child_starts(tree, index), subtree_end(tree, index) - 1]:
+            found.extend(tree[:slot] + branch + tree[slot:] for branch in branches)
     return found
 
 

@@ -22,6 +22,13 @@ current tree on any screening episode (a node that may never change the outcome,
 small gain in length the noise of other neighbours would hide) is checked as above and,
 if it passes, taken without the round's full screening.
 
+When no neighbour passes and ``branches`` (the pool's conditions and actions) is given,
+one more round, run the same way, tries the guarded branches
+(:func:`evobt.gp.neighbours.guarded_branches`): a condition and an action added at once,
+the smallest step that makes a tree handle one more case, and one the single edits
+cannot take (the half-built branch scores worse). The next round goes back to single
+edits.
+
 Where nothing fails (one episode says everything) the best neighbour of the first step
 that beats the current tree is taken at once. It stops after ``rounds`` edits, when no
 neighbour passes, or before a round that could take it past ``budget`` episodes. Check
@@ -36,7 +43,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from evobt.genome.tokens import Tree
-from evobt.gp.neighbours import neighbours
+from evobt.gp.neighbours import guarded_branches, neighbours
 from evobt.gp.simplify import removals
 from evobt.gp.structure import StructureChecker
 from evobt.stats import mean_and_margin
@@ -130,10 +137,12 @@ def polish(
     rounds: int,
     budget: int,
     noisy: bool,
+    branches: tuple[Sequence[str], Sequence[str]] | None = None,
     tell: Callable[[str], None] = lambda text: None,
 ) -> Polished:
     """Local search from ``tree``: screening on the episodes from ``screen_base``, checks on
-    the ``check_count`` episodes from ``check_base``."""
+    the ``check_count`` episodes from ``check_base``; guarded branches of
+    ``branches = (conditions, actions)`` when single edits no longer pass."""
     first = _Means(score_on, screen_base, screen_count)
     second = _Means(score_on, screen_base + screen_count, SECOND_ROUND * screen_count)
     checks = _Means(score_on, check_base, check_count)
@@ -161,6 +170,18 @@ def polish(
             f" on {len(values)} ep"
         )
 
+    def best_edit(options: list[Tree], what: str) -> Tree | None:
+        """The round's edit among ``options``: without faults the best screened one that beats
+        the current tree, else the best checked one (:func:`take_best`); None if none."""
+        if not noisy:
+            better = first.best(options, 1, above=tree)
+            tell(f"polishing: edit {edits + 1}, {len(options)} {what}")
+            return better[0] if better else None
+        promising = first.best(options, PROMISING * shortlist)
+        finalists = second.best(promising, shortlist, above=tree)
+        tell(f"polishing: edit {edits + 1}, {len(options)} {what}, {len(finalists)} checked")
+        return take_best(finalists)
+
     while edits < rounds:
         if noisy:
             shorter = [option for option in removals(tree) if checker.is_valid(option)]
@@ -175,20 +196,14 @@ def polish(
         options = [option for option in neighbours(tree, leaves) if checker.is_valid(option)]
         if spent() + _round_cost(options, first, second, checks, shortlist, noisy) > budget:
             break
-        if not noisy:
-            better = first.best(options, 1, above=tree)
-            tell(f"polishing: edit {edits + 1}, {len(options)} neighbours")
-            if not better:
+        chosen = best_edit(options, "neighbours")
+        if chosen is None and branches is not None:
+            grown = [option for option in guarded_branches(tree, *branches) if checker.is_valid(option)]
+            if spent() + _round_cost(grown, first, second, checks, shortlist, noisy) > budget:
                 break
-            tree, edits = better[0], edits + 1
-            taken(f"fitness {first.means[tree]:.2f}")
-            continue
-        promising = first.best(options, PROMISING * shortlist)
-        finalists = second.best(promising, shortlist, above=tree)
-        tell(f"polishing: edit {edits + 1}, {len(options)} neighbours, {len(finalists)} checked")
-        chosen = take_best(finalists)
+            chosen = best_edit(grown, "guarded branches")
         if chosen is None:
             break
         tree, edits = chosen, edits + 1
-        taken("the best of the checked")
+        taken("the best of the checked" if noisy else f"fitness {first.means[tree]:.2f}")
     return Polished(tree, edits, first.episodes + second.episodes + checks.episodes)

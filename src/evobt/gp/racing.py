@@ -29,7 +29,8 @@ Why each part:
   the best mean wins.
 - *Polishing* (``polish_edits`` above 0). A local search from the chosen tree, one edit
   at a time (:mod:`evobt.gp.polish`): every tree one edit away is screened on common
-  episodes of its own, and the best few checked on further episodes of their own.
+  episodes of its own, and the best few checked on further episodes of their own; with
+  ``polish_branches``, a guarded action added at once when no single edit passes.
 - *Simplification.* Nodes whose removal does not lower the mean on those episodes are
   removed, one at a time (a node that never changes the outcome costs length only).
 - *Confirmation.* The chosen tree is scored on ``confirm_episodes`` further unseen
@@ -360,6 +361,7 @@ class RacingSearch:
                 rounds=config.polish_edits,
                 budget=int(config.polish_share * state.cache.episodes),
                 noisy=bool(self.step_count),
+                branches=(self.conditions, self.actions) if config.polish_branches else None,
                 tell=tell,
             )
             spent += polished.episodes
