@@ -41,3 +41,21 @@ def test_quick_bench_prints_the_table_and_writes_the_results_file(
     assert "| measurement (scenario 1) | deterministic | stoch3 |" in text
     assert "generations/s of a learning run" in text
     assert "8 random valid trees" in text
+
+
+def test_the_full_plan_times_the_default_search_and_reports_it(monkeypatch: pytest.MonkeyPatch) -> None:
+    from evobt.bench import measure, report, run
+
+    assert run.Plan().default_search and not run.Plan.quick().default_search
+    asked: list[list[str]] = []
+    monkeypatch.setattr(measure, "_learn_seconds", lambda options: asked.append(options) or 21.5)
+    assert measure.default_search_seconds("stoch3", "auto") == 21.5
+    assert asked == [["--faults", "stoch3", "--seed", "1", "--engine", "auto"]]  # every other setting the default
+    results = run.Results(
+        run.Plan(),
+        missing=list(run.ENGINES),
+        process={level: measure.Timing(1000, 1.0, 1) for level in run.LEVELS},
+        learning=[measure.LearningTiming(level, 1, skipped="not measured") for level in run.LEVELS],
+        default_search_s={"deterministic": 20.25, "stoch3": 23.5},
+    )
+    assert ("`evobt learn --seed 1` process, default search (s)", "20.2", "23.5") in report.rows(results)

@@ -12,7 +12,7 @@ from evobt.errors import EvobtError
 from evobt.evaluate.scoring import make_task_scorer
 from evobt.genome.tokens import Tree
 from evobt.gp.config import DEFAULT_PRESET, POLISH_FIELDS, make_config
-from evobt.gp.neighbours import insertions, moves, neighbours, replacements, swaps
+from evobt.gp.neighbours import guarded_branches, insertions, moves, neighbours, replacements, swaps
 from evobt.gp.polish import paired_gain, polish
 from evobt.gp.structure import StructureChecker
 from evobt.learn import learn
@@ -51,6 +51,17 @@ def test_moves_carry_a_leaf_or_a_whole_branch_elsewhere() -> None:
 
 def test_swaps_exchange_neighbouring_children() -> None:
     assert swaps(SMALL) == [tokens("s( f( a? pick ) tuck )"), tokens("s( tuck f( pick a? ) )")]
+
+
+def test_guarded_branches_put_a_condition_and_an_action_in_a_new_branch_at_every_slot() -> None:
+    found = guarded_branches(SMALL, ("a?", "b?"), ("tuck", "pick"))
+    # under the Sequence a Fallback (act unless the condition holds), under the Fallback a Sequence
+    assert tokens("s( f( b? pick ) tuck f( a? pick ) )") in found
+    assert tokens("s( tuck f( a? pick ) f( a? tuck ) )") in found
+    assert tokens("s( tuck f( s( b? tuck ) a? pick ) )") in found
+    assert tokens("s( tuck f( a? pick s( a? pick ) ) )") in found
+    assert len(found) == 6 * 2 * 2  # six child slots, two conditions, two actions
+    assert all(len(option) == len(SMALL) + 4 for option in found)
 
 
 def test_neighbours_are_distinct_and_exclude_the_tree_itself() -> None:
@@ -124,6 +135,24 @@ def test_polishing_starts_no_round_that_could_overrun_its_budget() -> None:
     assert none.edits == 0 and none.episodes == 0
 
 
+@pytest.mark.parametrize("noisy", [True, False])
+def test_guarded_branches_are_tried_when_no_single_edit_passes(noisy: bool) -> None:
+    # only the whole branch s( a? pick ) inside the Fallback gains; every single edit loses
+    branch = tokens("s( tuck f( s( a? pick ) a? pick ) )")
+
+    def fitness(tree: Tree, episode: int) -> float:
+        return 5.0 if tree == branch else 0.0 if tree == SMALL else -1.0
+
+    settings = {**SETTINGS, "screen_count": 20 if noisy else 1}
+    said: list[str] = []
+    plain = polish(SMALL, table_scorer(fitness), CHECKER, LEAVES, rounds=3, budget=10**9, noisy=noisy, **settings)
+    grown = polish(SMALL, table_scorer(fitness), CHECKER, LEAVES, rounds=3, budget=10**9, noisy=noisy,
+                   branches=(("a?",), ("tuck", "pick")), tell=said.append, **settings)
+    assert (plain.tree, plain.edits) == (SMALL, 0) and (grown.tree, grown.edits) == (branch, 1)
+    assert any("guarded branches" in line for line in said)
+    assert grown.episodes > plain.episodes
+
+
 def test_polishing_without_faults_takes_the_best_neighbour_on_one_episode() -> None:
     config = make_config({"faults": "deterministic"})
     task = config.load_task()
@@ -143,13 +172,17 @@ def test_polishing_without_faults_takes_the_best_neighbour_on_one_episode() -> N
     assert score_on([result.tree], 0, 1)[0][0] >= score_on([FIG1], 0, 1)[0][0] > score_on([slow], 0, 1)[0][0]
 
 
-def test_the_default_preset_polishes_and_the_older_presets_do_not() -> None:
+def test_the_default_preset_polishes_with_branches_and_the_older_presets_as_before() -> None:
     config = make_config({})
-    assert DEFAULT_PRESET == "plan-racing-polish" and config.preset == DEFAULT_PRESET
-    assert config.polish_edits > 0 and not config.simplify and config.search == "racing"
+    assert DEFAULT_PRESET == "plan-racing-polish-branches" and config.preset == DEFAULT_PRESET
+    assert config.polish_edits > 0 and config.polish_branches and not config.simplify and config.search == "racing"
+    assert config.polish_share == 1.0
     for preset in ("plan-racing", "racing", "paper", "authors-code"):
         values = make_config({"preset": preset}).to_dict()
         assert not set(POLISH_FIELDS) & set(values), preset  # their config.toml is the one written before
+    older = make_config({"preset": "plan-racing-polish"})
+    assert not older.polish_branches and older.polish_share == 0.4
+    assert set(older.to_dict()) & set(POLISH_FIELDS) == set(POLISH_FIELDS) - {"polish_branches"}
     assert set(POLISH_FIELDS) <= set(config.to_dict())
 
 
@@ -163,6 +196,7 @@ def test_the_default_preset_polishes_and_the_older_presets_do_not() -> None:
         ({"polish_check": 0}, "polish_check must be from 1"),
         ({"polish_shortlist": 0}, "polish_shortlist must be from 1"),
         ({"polish_edits": 1.5}, "polish_edits must be a whole number"),
+        ({"polish_branches": "yes"}, "polish_branches must be"),
     ],
 )
 def test_bad_polishing_settings_are_named(values: dict[str, object], message: str) -> None:

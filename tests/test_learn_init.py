@@ -211,7 +211,7 @@ class Stop(Exception):
     """Ends a run between checkpoints, as a kill would."""
 
 
-@pytest.mark.parametrize("preset", ["paper", "racing", "plan-racing-polish"])
+@pytest.mark.parametrize("preset", ["paper", "racing", "plan-racing-polish-branches"])
 def test_a_run_with_initial_trees_stopped_between_checkpoints_resumes_exactly(tmp_path: Path, preset: str) -> None:
     values = {"preset": preset, "faults": "stoch3", "generations": 60, "seed": 4, "final_episodes": 50,
               "select_episodes": 100, "confirm_episodes": 100, "initial_trees": [FIG1, OTHER],

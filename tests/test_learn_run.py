@@ -27,7 +27,7 @@ SEARCHES = {
         "restart_after": 30, "select_episodes": 100, "confirm_episodes": 100,
     },
     "polish": {
-        "preset": "plan-racing-polish", "faults": "stoch3", "generations": 60, "seed": 3, "final_episodes": 50,
+        "preset": "plan-racing-polish-branches", "faults": "stoch3", "generations": 60, "seed": 3, "final_episodes": 50,
         "islands": 2, "restart_after": 30, "select_episodes": 100, "confirm_episodes": 100, "polish_screen": 20,
         "polish_check": 200,
     },

@@ -174,23 +174,20 @@ def learning_timing(faults: str, generations: int, engine: str) -> LearningTimin
 
 
 def learn_process_seconds(faults: str, generations: int, engine: str) -> float:
-    """A whole ``evobt learn`` process (start-up, run folder, final evaluation)."""
+    """A whole ``evobt learn --preset paper`` process (start-up, run folder, final evaluation)."""
+    return _learn_seconds(
+        ["--preset", "paper", "--faults", faults, "--generations", str(generations), "--engine", engine]
+    )
+
+
+def default_search_seconds(faults: str, engine: str) -> float:
+    """A whole ``evobt learn --faults F --seed 1`` process: the default search, as a user runs it."""
+    return _learn_seconds(["--faults", faults, "--seed", "1", "--engine", engine])
+
+
+def _learn_seconds(options: list[str]) -> float:
     with tempfile.TemporaryDirectory() as folder:
-        command = [
-            *evobt_command(),
-            "learn",
-            "--preset",
-            "paper",
-            "--faults",
-            faults,
-            "--generations",
-            str(generations),
-            "--engine",
-            engine,
-            "--quiet",
-            "--out",
-            str(Path(folder) / "run"),
-        ]
+        command = [*evobt_command(), "learn", *options, "--quiet", "--out", str(Path(folder) / "run")]
         start = time.perf_counter()
         _run(command)
         return time.perf_counter() - start

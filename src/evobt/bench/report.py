@@ -71,6 +71,13 @@ def rows(results: Results) -> list[tuple[str, ...]]:
                 *(f"{results.learn_process_s.get(level, 0.0):.1f}" for level in LEVELS),
             )
         )
+    if results.default_search_s:
+        table.append(
+            (
+                "`evobt learn --seed 1` process, default search (s)",
+                *(f"{results.default_search_s.get(level, 0.0):.1f}" for level in LEVELS),
+            )
+        )
     return table
 
 
@@ -123,7 +130,9 @@ def markdown(results: Results, command: str) -> str:
         "- Learning: the GP loop of `evobt.gp` in-process (operators, cache, batch evaluation with the fastest "
         "engine), paper settings, scenario 1; offspring come from the compiled variation where it is built "
         "(`EVOBT_VARIATION=python` times the Python definition, same results); the `evobt learn` row, when "
-        "present, is a whole process with its run folder and final evaluation.",
+        "present, is a whole process with its run folder and final evaluation. The default-search row, when "
+        "present, is one whole `evobt learn --faults F --seed 1` process with every default (the racing search, "
+        "its final choice and polishing included), the run the 30 s aimed at for scenario 1 is about.",
         "",
     ]
     return "\n".join(lines)

@@ -23,6 +23,7 @@ class Plan:
     process_repeats: int = 5
     generations: int = 8000
     learn_process: bool = True
+    default_search: bool = True
     repeats: int = measure.REPEATS
 
     @classmethod
@@ -34,6 +35,7 @@ class Plan:
             process_repeats=3,
             generations=generations,
             learn_process=False,
+            default_search=False,
         )
 
 
@@ -47,6 +49,7 @@ class Results:
     startup_s: float = 0.0
     learning: list[measure.LearningTiming] = field(default_factory=list)
     learn_process_s: dict[str, float] = field(default_factory=dict)
+    default_search_s: dict[str, float] = field(default_factory=dict)
     tree_count: int = 0
     process_engine: str = "fast"
     process_episodes: int = 0
@@ -87,4 +90,8 @@ def run_benchmark(plan: Plan, progress: Callable[[str], None] = lambda _: None) 
         results.learning.append(timing)
         if plan.learn_process and not timing.skipped:
             results.learn_process_s[level] = measure.learn_process_seconds(level, plan.generations, "auto")
+    if plan.default_search:
+        for level in LEVELS:
+            progress(f"default search {level}")
+            results.default_search_s[level] = measure.default_search_seconds(level, "auto")
     return results
