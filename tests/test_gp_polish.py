@@ -176,13 +176,13 @@ def test_the_default_preset_polishes_with_branches_and_the_older_presets_as_befo
     config = make_config({})
     assert DEFAULT_PRESET == "plan-racing-polish-branches" and config.preset == DEFAULT_PRESET
     assert config.polish_edits > 0 and config.polish_branches and not config.simplify and config.search == "racing"
-    assert config.polish_share == 1.0
+    assert config.polish_share == 0.6 and 0 < config.polish_quick_screen < config.polish_screen
     for preset in ("plan-racing", "racing", "paper", "authors-code"):
         values = make_config({"preset": preset}).to_dict()
         assert not set(POLISH_FIELDS) & set(values), preset  # their config.toml is the one written before
     older = make_config({"preset": "plan-racing-polish"})
     assert not older.polish_branches and older.polish_share == 0.4
-    assert set(older.to_dict()) & set(POLISH_FIELDS) == set(POLISH_FIELDS) - {"polish_branches"}
+    assert set(older.to_dict()) & set(POLISH_FIELDS) == set(POLISH_FIELDS) - {"polish_branches", "polish_quick_screen"}
     assert set(POLISH_FIELDS) <= set(config.to_dict())
 
 
@@ -197,6 +197,7 @@ def test_the_default_preset_polishes_with_branches_and_the_older_presets_as_befo
         ({"polish_shortlist": 0}, "polish_shortlist must be from 1"),
         ({"polish_edits": 1.5}, "polish_edits must be a whole number"),
         ({"polish_branches": "yes"}, "polish_branches must be"),
+        ({"polish_quick_screen": -1}, "polish_quick_screen must be from 0"),
     ],
 )
 def test_bad_polishing_settings_are_named(values: dict[str, object], message: str) -> None:

@@ -4,8 +4,8 @@ Defaults are the paper's Table I. Presets: ``racing`` (evobt's search), ``plan-r
 (the racing search starting from the planner's tree, for tasks that declare
 preconditions and effects), ``plan-racing-polish`` (``plan-racing`` whose chosen tree
 is polished by a local search, :mod:`evobt.gp.polish`), ``plan-racing-polish-branches``
-(the default: the same, its polishing also trying guarded branches, on as many episodes
-as the evolution spent at most), ``paper`` (the
+(the default: the same, its polishing also trying guarded branches, with a quick first
+screen, on at most 0.6 times the episodes the evolution spent), ``paper`` (the
 paper's GP) and ``authors-code`` (the variant of the authors' main script: 4 offspring
 per mutation parent; mutation 50 % add, 20 % delete, 30 % change). A configuration is
 plain data: it is written to ``config.toml`` in the run folder and can be read back with
@@ -41,7 +41,9 @@ PRESETS: dict[str, dict[str, Any]] = {
 }
 PRESETS["plan-racing"] = {**PRESETS["racing"], "start_from_plan": True}
 PRESETS["plan-racing-polish"] = {**PRESETS["plan-racing"], "polish_edits": 20, "simplify": False}
-PRESETS["plan-racing-polish-branches"] = {**PRESETS["plan-racing-polish"], "polish_branches": True, "polish_share": 1.0}
+PRESETS["plan-racing-polish-branches"] = {
+    **PRESETS["plan-racing-polish"], "polish_branches": True, "polish_quick_screen": 100, "polish_share": 0.6,
+}
 DEFAULT_PRESET = "plan-racing-polish-branches"
 SEARCH_NAMES = ("racing", "paper-gp")
 
@@ -99,6 +101,9 @@ class LearnConfig:
     # when no single edit passes, polishing tries a guarded action (a condition and an action
     # in a new branch) at every place, in one more round (evobt.gp.polish)
     polish_branches: bool = False
+    # under faults, every neighbour is first screened on polish_quick_screen episodes and only
+    # the best quarter on polish_screen (0, or not below polish_screen: all on polish_screen)
+    polish_quick_screen: int = 0
     # trees that join generation 0 (text forms, distinct); random trees fill the rest
     initial_trees: tuple[str, ...] = ()
     # with no initial trees given: start from the planner's tree when the task declares
@@ -157,7 +162,7 @@ class LearnConfig:
         left out when empty, so that a run without initial trees writes the configuration
         that folders written before the field existed hold (and those folders resume); so
         are ``start_from_plan`` when false, the polishing fields when it is off and
-        ``polish_branches`` when false."""
+        ``polish_branches`` and ``polish_quick_screen`` when off."""
         values = asdict(self)
         trees = values.pop("initial_trees")
         if trees:
@@ -167,13 +172,15 @@ class LearnConfig:
         if not values["polish_edits"]:
             for name in POLISH_FIELDS:
                 del values[name]
-        if not values.get("polish_branches", True):
-            del values["polish_branches"]
+        for name in ("polish_branches", "polish_quick_screen"):
+            if name in values and not values[name]:
+                del values[name]
         return values
 
 
 POLISH_FIELDS = (
     "polish_edits", "polish_share", "polish_screen", "polish_check", "polish_shortlist", "polish_branches",
+    "polish_quick_screen",
 )
 _INT_FIELDS = {f.name for f in fields(LearnConfig) if f.type in ("int", int)}
 _FLOAT_FIELDS = {f.name for f in fields(LearnConfig) if f.type in ("float", float)}
@@ -284,6 +291,8 @@ def _check_racing(config: LearnConfig) -> None:
         raise EvobtError(f"polish_shortlist must be from 1 to 10000, not {config.polish_shortlist}")
     if not 0 < config.polish_share <= 100:
         raise EvobtError(f"polish_share must be above 0 and at most 100, not {config.polish_share}")
+    if not 0 <= config.polish_quick_screen <= 10_000_000:
+        raise EvobtError(f"polish_quick_screen must be from 0 (none) to 10000000, not {config.polish_quick_screen}")
     for name in ("select_episodes", "confirm_episodes", "polish_screen", "polish_check"):
         if not 1 <= getattr(config, name) <= 10_000_000:
             raise EvobtError(f"{name} must be from 1 to 10000000, not {getattr(config, name)}")

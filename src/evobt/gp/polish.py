@@ -10,7 +10,11 @@ between two trees is mostly the trees, not their luck. A tree is scored once per
 
 1. *Screen*: every neighbour on ``screen_count`` episodes; the best
    ``PROMISING * shortlist`` go on. Gains of a point or less hide in the noise of a few
-   hundred episodes, so this step only drops what is clearly worse.
+   hundred episodes, so this step only drops what is clearly worse. With ``quick_count``
+   (below ``screen_count``), every neighbour is first scored on that many episodes (the first of the screen's) and
+   only the best ``1 / QUICK_KEEP`` of them on all ``screen_count``: most neighbours
+   break the tree, which a few dozen episodes show, and in large trees (thousands of
+   neighbours) the screen is most of a round's cost.
 2. *Screen again*: those on ``SECOND_ROUND`` times as many episodes; the ``shortlist``
    best that beat the current tree go on.
 3. *Check*: those on ``check_count`` episodes, compared with the current tree episode by
@@ -57,6 +61,8 @@ PROMISING = 4
 """Neighbours kept from the first screening, per place on the shortlist."""
 SECOND_ROUND = 8
 """The second screening's episodes, as a multiple of the first's."""
+QUICK_KEEP = 4
+"""With a quick screen, one neighbour in this many goes on to the full first screening."""
 
 
 @dataclass(frozen=True)
@@ -114,13 +120,32 @@ def _prune_cost(shorter: list[Tree], first: _Means, checks: _Means, shortlist: i
     return sum(option not in first.means for option in shorter) * first.count + (shortlist + 1) * checks.count
 
 
-def _round_cost(options: list[Tree], first: _Means, second: _Means, checks: _Means, shortlist: int, noisy: bool) -> int:
-    """The most episodes one round can spend: the unscreened options, then the second
-    screening and the checks in full."""
-    cost = sum(option not in first.means for option in options) * first.count
+def _round_cost(
+    options: list[Tree],
+    first: _Means,
+    second: _Means,
+    checks: _Means,
+    shortlist: int,
+    noisy: bool,
+    quick: _Means | None = None,
+) -> int:
+    """The most episodes one round can spend: the unscreened options (through the quick
+    screen if there is one), then the second screening and the checks in full."""
+    fresh = sum(option not in first.means for option in options)
+    if quick is None:
+        cost = fresh * first.count
+    else:
+        cost = sum(option not in quick.means for option in options) * quick.count
+        cost += min(fresh, _quick_keep(len(options), shortlist)) * first.count
     if noisy:
         cost += PROMISING * shortlist * second.count + (shortlist + 1) * checks.count
     return cost
+
+
+def _quick_keep(count: int, shortlist: int) -> int:
+    """How many of ``count`` options a quick screen passes on: a quarter, and never fewer
+    than the first screening keeps."""
+    return max(PROMISING * shortlist, -(-count // QUICK_KEEP))
 
 
 def polish(
@@ -138,6 +163,7 @@ def polish(
     budget: int,
     noisy: bool,
     branches: tuple[Sequence[str], Sequence[str]] | None = None,
+    quick_count: int = 0,
     tell: Callable[[str], None] = lambda text: None,
 ) -> Polished:
     """Local search from ``tree``: screening on the episodes from ``screen_base``, checks on
@@ -146,10 +172,14 @@ def polish(
     first = _Means(score_on, screen_base, screen_count)
     second = _Means(score_on, screen_base + screen_count, SECOND_ROUND * screen_count)
     checks = _Means(score_on, check_base, check_count)
+    quick = _Means(score_on, screen_base, quick_count) if noisy and 0 < quick_count < screen_count else None
     edits = 0
 
     def spent() -> int:
-        return first.episodes + second.episodes + checks.episodes
+        return first.episodes + second.episodes + checks.episodes + (quick.episodes if quick else 0)
+
+    def cost(options: list[Tree]) -> int:
+        return _round_cost(options, first, second, checks, shortlist, noisy, quick)
 
     def take_best(finalists: list[Tree]) -> Tree | None:
         """The finalist with the largest paired gain beyond ``ACCEPT_Z`` standard errors."""
@@ -177,7 +207,8 @@ def polish(
             better = first.best(options, 1, above=tree)
             tell(f"polishing: edit {edits + 1}, {len(options)} {what}")
             return better[0] if better else None
-        promising = first.best(options, PROMISING * shortlist)
+        screened = options if quick is None else quick.best(options, _quick_keep(len(options), shortlist))
+        promising = first.best(screened, PROMISING * shortlist)
         finalists = second.best(promising, shortlist, above=tree)
         tell(f"polishing: edit {edits + 1}, {len(options)} {what}, {len(finalists)} checked")
         return take_best(finalists)
@@ -194,16 +225,16 @@ def polish(
                 taken("a node that changes nothing removed")
                 continue
         options = [option for option in neighbours(tree, leaves) if checker.is_valid(option)]
-        if spent() + _round_cost(options, first, second, checks, shortlist, noisy) > budget:
+        if spent() + cost(options) > budget:
             break
         chosen = best_edit(options, "neighbours")
         if chosen is None and branches is not None:
             grown = [option for option in guarded_branches(tree, *branches) if checker.is_valid(option)]
-            if spent() + _round_cost(grown, first, second, checks, shortlist, noisy) > budget:
+            if spent() + cost(grown) > budget:
                 break
             chosen = best_edit(grown, "guarded branches")
         if chosen is None:
             break
         tree, edits = chosen, edits + 1
         taken("the best of the checked" if noisy else f"fitness {first.means[tree]:.2f}")
-    return Polished(tree, edits, first.episodes + second.episodes + checks.episodes)
+    return Polished(tree, edits, spent())

@@ -362,6 +362,7 @@ class RacingSearch:
                 budget=int(config.polish_share * state.cache.episodes),
                 noisy=bool(self.step_count),
                 branches=(self.conditions, self.actions) if config.polish_branches else None,
+                quick_count=config.polish_quick_screen,
                 tell=tell,
             )
             spent += polished.episodes
