@@ -113,6 +113,23 @@ def test_polishing_follows_sure_gains_edit_by_edit_until_none_is_left() -> None:
     assert result.episodes > 0
 
 
+def test_a_quick_screen_keeps_the_sure_gains_and_spends_fewer_episodes() -> None:
+    def fitness(tree: Tree, episode: int) -> float:  # picks gain on every episode, plus noise
+        noise = 0.3 if zlib.crc32(repr((tree, episode)).encode()) % 2 else -0.3
+        return tree.count("pick") - 0.1 * (tree.count("tuck") + tree.count("a?")) + noise
+
+    settings = {**SETTINGS, "shortlist": 1}  # a few dozen neighbours: the quick screen passes on a quarter
+    full = polish(SMALL, table_scorer(fitness), CHECKER, LEAVES, rounds=4, budget=10**9, noisy=True, **settings)
+    quick = polish(SMALL, table_scorer(fitness), CHECKER, LEAVES, rounds=4, budget=10**9, noisy=True,
+                   quick_count=5, **settings)
+    assert quick.tree.count("pick") == full.tree.count("pick") > SMALL.count("pick")
+    assert quick.edits == full.edits and quick.episodes < full.episodes
+    # a quick screen as long as the screen itself is no quick screen
+    same = polish(SMALL, table_scorer(fitness), CHECKER, LEAVES, rounds=4, budget=10**9, noisy=True,
+                  quick_count=settings["screen_count"], **settings)
+    assert (same.tree, same.episodes) == (full.tree, full.episodes)
+
+
 def test_polishing_takes_no_edit_whose_gain_is_luck() -> None:
     # every tree has the same mean; episodes add noise that differs from tree to tree
     def fitness(tree: Tree, episode: int) -> float:

@@ -11,10 +11,10 @@ between two trees is mostly the trees, not their luck. A tree is scored once per
 1. *Screen*: every neighbour on ``screen_count`` episodes; the best
    ``PROMISING * shortlist`` go on. Gains of a point or less hide in the noise of a few
    hundred episodes, so this step only drops what is clearly worse. With ``quick_count``
-   (below ``screen_count``), every neighbour is first scored on that many episodes (the first of the screen's) and
-   only the best ``1 / QUICK_KEEP`` of them on all ``screen_count``: most neighbours
-   break the tree, which a few dozen episodes show, and in large trees (thousands of
-   neighbours) the screen is most of a round's cost.
+   (below ``screen_count``), every neighbour is first scored on that many episodes (the
+   first of the screen's) and only the best ``1 / QUICK_KEEP`` of them on all
+   ``screen_count``: most neighbours break the tree, which a few dozen episodes show,
+   and in large trees (thousands of neighbours) the screen is most of a round's cost.
 2. *Screen again*: those on ``SECOND_ROUND`` times as many episodes; the ``shortlist``
    best that beat the current tree go on.
 3. *Check*: those on ``check_count`` episodes, compared with the current tree episode by
