@@ -161,8 +161,8 @@ class LearnConfig:
         """Plain values, as ``config.toml`` and checkpoints hold them. ``initial_trees`` is
         left out when empty, so that a run without initial trees writes the configuration
         that folders written before the field existed hold (and those folders resume); so
-        are ``start_from_plan`` when false, the polishing fields when it is off and
-        ``polish_branches`` and ``polish_quick_screen`` when off."""
+        are ``start_from_plan`` when false, the polishing fields when polishing is off, and
+        ``polish_branches`` and ``polish_quick_screen`` when false or 0."""
         values = asdict(self)
         trees = values.pop("initial_trees")
         if trees:

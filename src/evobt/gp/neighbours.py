@@ -28,15 +28,19 @@ from evobt.genome.tokens import FALLBACK, SEQUENCE, UP, Tree, is_control
 from evobt.gp.simplify import removals
 
 
+def _control_slots(tree: Tree) -> list[tuple[int, list[int]]]:
+    """Each control node with the indices where a new child of it can go: before each of
+    its children, and before its closing bracket."""
+    return [
+        (index, [*child_starts(tree, index), subtree_end(tree, index) - 1])
+        for index, token in enumerate(tree)
+        if is_control(token)
+    ]
+
+
 def _slots(tree: Tree) -> list[int]:
-    """Every index where a new child can go: before each child of a control node, and
-    before each control node's closing bracket."""
-    slots = []
-    for index, token in enumerate(tree):
-        if is_control(token):
-            slots.extend(child_starts(tree, index))
-            slots.append(subtree_end(tree, index) - 1)
-    return slots
+    """Every index where a new child can go, control node by control node."""
+    return [slot for _, slots in _control_slots(tree) for slot in slots]
 
 
 def _leaves(tree: Tree) -> list[int]:
@@ -91,12 +95,10 @@ def guarded_branches(tree: Tree, conditions: Sequence[str], actions: Sequence[st
     half-built branch that scores worse, so a local search never crosses to them.
     """
     found = []
-    for index, token in enumerate(tree):
-        if not is_control(token):
-            continue
-        kind = SEQUENCE if token == FALLBACK else FALLBACK
+    for index, slots in _control_slots(tree):
+        kind = SEQUENCE if tree[index] == FALLBACK else FALLBACK
         branches = [(kind, condition, action, UP) for condition in conditions for action in actions]
-        for slot in [*child_starts(tree, index), subtree_end(tree, index) - 1]:
+        for slot in slots:
             found.extend(tree[:slot] + branch + tree[slot:] for branch in branches)
     return found
 
