@@ -618,6 +618,19 @@ fail:
     return -1;
 }
 
+/* Keeps a candidate unless ``present`` or ``scored`` refuses it: 1 if kept, 0 if refused, -1 on error. */
+static int offer_child(Call *c, const uint8_t *codes, Py_ssize_t size) {
+    uint64_t hash = hash_codes(codes, size);
+    if (set_contains(&c->present, codes, size, hash)) return 0;
+    PyObject *tuple;
+    int refused = in_scored(c, codes, size, hash, &tuple);
+    if (refused != 0) {
+        Py_XDECREF(tuple);
+        return refused < 0 ? -1 : 0;
+    }
+    return keep_child(c, codes, size, hash, tuple) < 0 ? -1 : 1;
+}
+
 static int parent_ready(Genome *g) { return g->ends || compute_info(g) == 0 ? 0 : -1; }
 
 static PyObject *children_list(Call *c, Py_ssize_t from, Py_ssize_t to) {
@@ -716,17 +729,9 @@ static int make_mutants(Call *c, const double *fitness, Py_ssize_t count) {
                 if (size < 0 || (size == parent->size && memcmp(out, parent->codes, (size_t)size) == 0) ||
                     !is_valid(v, out, size))
                     continue;
-                uint64_t hash = hash_codes(out, size);
-                if (set_contains(&c->present, out, size, hash)) continue;
-                PyObject *tuple;
-                int refused = in_scored(c, out, size, hash, &tuple);
-                if (refused != 0) {
-                    Py_XDECREF(tuple);
-                    if (refused < 0) return -1;
-                    continue;
-                }
-                if (keep_child(c, out, size, hash, tuple) < 0) return -1;
-                break;
+                int kept = offer_child(c, out, size);
+                if (kept < 0) return -1;
+                if (kept) break;
             }
         }
     }
@@ -972,18 +977,9 @@ static PyObject *variation_grafts(VariationObject *v, PyObject *args) {
         for (Py_ssize_t attempt = 0; attempt < v->max_attempts; attempt++) {
             Py_ssize_t size = graft_one(&c, parent, max_graft, c.scratch_a, piece);
             if (size < 0) continue;
-            uint64_t hash = hash_codes(c.scratch_a, size);
-            if (set_contains(&c.present, c.scratch_a, size, hash)) continue;
-            PyObject *tuple;
-            int refused = in_scored(&c, c.scratch_a, size, hash, &tuple);
-            if (refused != 0) {
-                Py_XDECREF(tuple);
-                failed = refused < 0;
-                if (failed) break;
-                continue;
-            }
-            failed = keep_child(&c, c.scratch_a, size, hash, tuple) < 0;
-            break;
+            int kept = offer_child(&c, c.scratch_a, size);
+            failed = kept < 0;
+            if (kept) break;
         }
     }
     PyMem_Free(parents);
@@ -1237,6 +1233,23 @@ static PyObject *py_tournament(PyObject *self, PyObject *args) {
     return result;
 }
 
+/* The cache's count of ``genome`` (0 if absent) into *count; -1 on error. */
+static int cached_count(PyObject *counts, PyObject *genome, long long *count) {
+    PyObject *known = PyDict_GetItemWithError(counts, genome);
+    *count = known ? PyLong_AsLongLong(known) : 0;
+    return PyErr_Occurred() ? -1 : 0;
+}
+
+/* Schedules ``entry`` for ``genome``: counts[genome] = new_count, sums[genome] = 0.0 if it
+ * was never counted, entry appended to ``requests``; -1 on error. */
+static int schedule(PyObject *counts, PyObject *sums, PyObject *requests, PyObject *genome, long long count,
+                    PyObject *new_count, PyObject *entry, PyObject *zero) {
+    return !entry || PyDict_SetItem(counts, genome, new_count) < 0 ||
+                   (!count && !PyDict_SetDefault(sums, genome, zero)) || PyList_Append(requests, entry) < 0
+               ? -1
+               : 0;
+}
+
 /* FitnessCache.request_all: a new genome is scheduled; a cached one after n evaluations
  * only if re-evaluating and a draw falls below 1/n². */
 static PyObject *py_request_all(PyObject *self, PyObject *args) {
@@ -1252,18 +1265,15 @@ static PyObject *py_request_all(PyObject *self, PyObject *args) {
     int failed = !zero || read_state(rng, &r) < 0;
     for (Py_ssize_t k = 0; !failed && k < PySequence_Fast_GET_SIZE(seq); k++) {
         PyObject *genome = PySequence_Fast_GET_ITEM(seq, k);
-        PyObject *known = PyDict_GetItemWithError(counts, genome);
-        long long count = 0;
-        if (known) count = PyLong_AsLongLong(known);
-        if (PyErr_Occurred()) {
+        long long count;
+        if (cached_count(counts, genome, &count) < 0) {
             failed = 1;
             break;
         }
         if (count && !(reevaluate && rng_random(&r) < 1.0 / ((double)count * (double)count))) continue;
         PyObject *next = PyLong_FromLongLong(count + 1);
         PyObject *entry = next ? Py_BuildValue("(OL)", genome, count) : NULL;
-        failed = !entry || PyDict_SetItem(counts, genome, next) < 0 ||
-                 (!count && !PyDict_SetDefault(sums, genome, zero)) || PyList_Append(pending, entry) < 0;
+        failed = schedule(counts, sums, pending, genome, count, next, entry, zero) < 0;
         Py_XDECREF(next);
         Py_XDECREF(entry);
     }
@@ -1288,17 +1298,14 @@ static PyObject *py_request_up_to(PyObject *self, PyObject *args) {
     int failed = !zero || !target;
     for (Py_ssize_t k = 0; !failed && k < PySequence_Fast_GET_SIZE(seq); k++) {
         PyObject *genome = PySequence_Fast_GET_ITEM(seq, k);
-        PyObject *known = PyDict_GetItemWithError(counts, genome);
-        long long count = 0;
-        if (known) count = PyLong_AsLongLong(known);
-        if (PyErr_Occurred()) {
+        long long count;
+        if (cached_count(counts, genome, &count) < 0) {
             failed = 1;
             break;
         }
         if (count >= evaluations) continue;
         PyObject *entry = Py_BuildValue("(OLO)", genome, count, target);
-        failed = !entry || PyDict_SetItem(counts, genome, target) < 0 ||
-                 (!count && !PyDict_SetDefault(sums, genome, zero)) || PyList_Append(ranges, entry) < 0;
+        failed = schedule(counts, sums, ranges, genome, count, target, entry, zero) < 0;
         Py_XDECREF(entry);
     }
     Py_XDECREF(zero);
