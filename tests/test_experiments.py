@@ -154,7 +154,8 @@ def test_the_search_experiment_compares_both_searches_on_the_same_seeds_and_epis
     assert not result.failures
     with open(folder / "search.csv", newline="") as handle:
         rows = list(csv.DictReader(handle))
-    methods = {"paper", "racing", "plan-racing", "plan-racing-polish", "plan-racing-polish-branches"}
+    methods = {"paper", "racing", "plan-racing", "plan-racing-polish", "plan-racing-polish-branches",
+               "plan-alternatives-racing-polish-branches"}
     assert len(rows) == 7 * len(methods) and {row["method"] for row in rows} == methods
     by_target: dict[str, list[dict[str, str]]] = {}
     for row in rows:

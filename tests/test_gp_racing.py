@@ -56,7 +56,7 @@ def recording_scorer(calls: list[tuple[Tree, int]]):
 
 
 def test_the_default_preset_is_the_racing_search_and_the_paper_presets_stay_the_paper_gp() -> None:
-    assert make_config({}).search == "racing" and make_config({}).preset == "plan-racing-polish-branches"
+    assert make_config({}).search == "racing" and make_config({}).preset == "plan-alternatives-racing-polish-branches"
     assert make_config({"preset": "plan-racing"}).search == "racing"
     assert make_config({"preset": "racing"}).search == "racing"
     assert make_config({"preset": "paper"}).search == "paper-gp"

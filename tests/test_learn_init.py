@@ -108,6 +108,26 @@ def test_the_plan_racing_preset_starts_from_the_plan_and_records_it(tmp_path: Pa
     assert recorded["start_from_plan"] is True
 
 
+def test_the_default_preset_plans_scenario_2_with_its_alternatives(tmp_path: Path) -> None:
+    """The default plans every table of scenario 2 in turn; the plan-racing presets keep
+    their one-table plan, and their config.toml has no plan_alternatives."""
+    from evobt.plan import make_plan
+    from evobt.tasks.pickplace.task import PickPlaceTask
+
+    task = PickPlaceTask(2)
+    default = make_config({"scenario": 2, "faults": "stoch3"})
+    assert default.initial_trees == (make_plan(task, faults="stoch3").text,) and default.plan_alternatives
+    assert default.to_dict()["plan_alternatives"] is True
+    for preset in ("plan-racing", "plan-racing-polish", "plan-racing-polish-branches"):
+        older = make_config({"preset": preset, "scenario": 2, "faults": "stoch3"})
+        assert older.initial_trees == (make_plan(task, faults="stoch3", alternatives=False).text,)
+        assert "plan_alternatives" not in older.to_dict()
+    learn_cli("--preset", "plan-racing", "--init", "plan", "--scenario", "2", "--out", str(tmp_path / "run"), *QUICK)
+    assert recorded_trees(tmp_path / "run") == [make_plan(task, alternatives=False).text]  # --init plan: as the preset
+    with pytest.raises(EvobtError, match="plan_alternatives must be true or false"):
+        make_config({"plan_alternatives": "yes"})
+
+
 def test_a_file_of_trees_joins_generation_0(tmp_path: Path) -> None:
     trees = tmp_path / "trees.txt"
     trees.write_text(f"# two trees, one of them twice\n\n{OTHER}\n   {FIG1_JSON}\n{FIG1}\n")

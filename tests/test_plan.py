@@ -124,6 +124,8 @@ def test_a_sound_model_has_no_problems() -> None:
      "planning fact 'sing' is also a leaf of the vocabulary"),
     (PlanningModel(("through?",), (ActionRule("walk", makes_true=("through?",)), ActionRule("sing"))),
      "planning rule 2 (sing) changes nothing"),
+    (PlanningModel(("through?",), (ActionRule("walk", makes_true=("through?",), tried="door_open?"),)),
+     "planning rule 1 (walk): tried names 'door_open?', which must be a condition it makes true"),
     ({"goal": ["through?"]}, "planning_model is a dict, not an evobt.tasks.PlanningModel"),
 ])
 def test_each_mistake_in_a_model_is_named(model: object, problem: str) -> None:
@@ -146,10 +148,14 @@ def test_a_model_reads_from_toml() -> None:
         '[[rule]]\naction = "walk"\nneeds = ["door_open?"]\nmakes_true = ["through?"]\nmakes_false = ["warm"]\n')
     assert model == PlanningModel(("through?",), (ActionRule("walk", ("door_open?",), ("through?",), ("warm",)),),
                                   ("warm",))
+    uncertain = planning_model_from_toml(
+        'goal = ["through?"]\n[[rule]]\naction = "walk"\nmakes_true = ["through?"]\ntried = "through?"\n')
+    assert uncertain.rules == (ActionRule("walk", makes_true=("through?",), tried="through?"),)
 
 
 @pytest.mark.parametrize(("text", "problem"), [
     ("goal = [", "is not valid TOML"),
+    ('[[rule]]\naction = "walk"\nmakes_true = ["through?"]\ntried = ["through?"]', "rule 1: 'tried' must name a condition"),
     ("goals = []", "unknown key 'goals'"),
     ('goal = "through?"', "'goal' must be a list of names"),
     ('[[rule]]\naction = "walk"\nneeds = "x?"', "rule 1: 'needs' must be a list of names"),
@@ -265,6 +271,38 @@ def test_scenario_3_plan_places_the_three_cubes() -> None:
     assert _check_plan(3, "deterministic").completed_fraction == 1.0
 
 
+TABLE_SEARCH_PLAN = (
+    "f( task_done? s( f( have_block? s( f( table0_visited? s( localise tuck up move_pick0 down pick ) ) "
+    "f( table1_visited? s( localise tuck up move_pick1 down pick ) ) "
+    "f( table2_visited? s( localise tuck up move_pick2 down pick ) ) ) ) up move_place down place ) )"
+)
+
+
+def test_scenario_2_plan_tries_the_tables_in_turn() -> None:
+    """Each pick is uncertain (the cube lies at one table of three, which no condition
+    tells) and marks its table visited: the plan goes to each unvisited table in turn."""
+    plan = make_plan(PickPlaceTask(2), faults="stoch3")
+    assert plan.reached and plan.text == TABLE_SEARCH_PLAN
+    assert _check_plan(2, "stoch3").completed_fraction == 1.0  # every layout, without faults
+
+
+def test_without_alternatives_scenario_2_is_planned_for_the_first_table() -> None:
+    """The plan the plan-racing presets start from, kept as it was; it fails two layouts of three."""
+    one_table = ("f( task_done? s( f( have_block? s( localise tuck up move_pick0 down pick ) ) "
+                 "up move_place down place ) )")
+    assert make_plan(PickPlaceTask(2), faults="stoch3", alternatives=False).text == one_table
+    assert evobt.evaluate(one_table, scenario=2, faults="deterministic", episodes=1).completed_fraction == 0.0
+    for scenario in (1, 3):  # no uncertain rules there: the same plan either way
+        task = PickPlaceTask(scenario)
+        assert make_plan(task, alternatives=False).tree == make_plan(task).tree
+
+
+def test_alternatives_need_marks_the_pool_can_check() -> None:
+    """Without the tablek_visited? conditions a tree cannot tell which table it tried: one pick only."""
+    plan = make_plan(PickPlaceTask(2), faults="deterministic", pool="scenario1")
+    assert "visited?" not in plan.text and plan.text.count("move_pick") == 1
+
+
 def test_the_plan_is_made_by_watching_the_simulator() -> None:
     """A tree the rules allow but whose planned episode fails is reported, not hidden."""
     class Stuck(DoorTask):
@@ -336,7 +374,8 @@ def test_plan_prints_a_tree_or_json() -> None:
 
 @pytest.mark.parametrize(("args", "problem"), [
     (("--goal", "foo?"), "goal 'foo?' is not a condition of task 'pickplace'"),
-    (("--scenario", "2", "--goal", "table1_visited?"), "no action in pool 'scenario2' makes 'table1_visited?' true"),
+    (("--faults", "stoch4", "--pool", "scenario1-high-noise", "--goal", "table1_visited?"),
+     "no action in pool 'scenario1-high-noise' makes 'table1_visited?' true"),
     (("--goal", "localised?"), "goal 'localised?' is not in pool 'scenario1'"),
     (("--task", "cup:Cup"), "cannot import task module 'cup'"),
     (("--task", "bricks", "--scenario", "2"), "--scenario and --delta are options of the pickplace task only"),

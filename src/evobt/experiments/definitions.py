@@ -106,7 +106,10 @@ TARGETS: tuple[Target, ...] = (
     Target("s3-stoch3", "scenario 3, stoch3", {"scenario": 3, "faults": "stoch3"}, THREE_CUBES),
 )
 """The seven conditions on which evobt's search is measured against the paper's GP."""
-SEARCH_PRESETS = ("paper", "racing", "plan-racing", "plan-racing-polish", "plan-racing-polish-branches")
+SEARCH_PRESETS = (
+    "paper", "racing", "plan-racing", "plan-racing-polish", "plan-racing-polish-branches",
+    "plan-alternatives-racing-polish-branches",
+)
 SEARCHES = Comparison(TARGETS, tuple(Method(preset, preset, {"preset": preset}) for preset in SEARCH_PRESETS))
 
 

@@ -4,8 +4,10 @@ Defaults are the paper's Table I. Presets: ``racing`` (evobt's search), ``plan-r
 (the racing search starting from the planner's tree, for tasks that declare
 preconditions and effects), ``plan-racing-polish`` (``plan-racing`` whose chosen tree
 is polished by a local search, :mod:`evobt.gp.polish`), ``plan-racing-polish-branches``
-(the default: the same, its polishing also trying guarded branches, with a quick first
-screen, on at most 0.6 times the episodes the evolution spent), ``paper`` (the
+(the same, its polishing also trying guarded branches, with a quick first screen, on at
+most 0.6 times the episodes the evolution spent),
+``plan-alternatives-racing-polish-branches`` (the default: the same, from a plan that
+tries uncertain actions in turn, :func:`evobt.plan.make_plan`), ``paper`` (the
 paper's GP) and ``authors-code`` (the variant of the authors' main script: 4 offspring
 per mutation parent; mutation 50 % add, 20 % delete, 30 % change). A configuration is
 plain data: it is written to ``config.toml`` in the run folder and can be read back with
@@ -44,7 +46,10 @@ PRESETS["plan-racing-polish"] = {**PRESETS["plan-racing"], "polish_edits": 20, "
 PRESETS["plan-racing-polish-branches"] = {
     **PRESETS["plan-racing-polish"], "polish_branches": True, "polish_quick_screen": 100, "polish_share": 0.6,
 }
-DEFAULT_PRESET = "plan-racing-polish-branches"
+PRESETS["plan-alternatives-racing-polish-branches"] = {
+    **PRESETS["plan-racing-polish-branches"], "plan_alternatives": True,
+}
+DEFAULT_PRESET = "plan-alternatives-racing-polish-branches"
 SEARCH_NAMES = ("racing", "paper-gp")
 
 
@@ -109,6 +114,9 @@ class LearnConfig:
     # with no initial trees given: start from the planner's tree when the task declares
     # preconditions and effects (the tree is then recorded in initial_trees)
     start_from_plan: bool = False
+    # the plan (start_from_plan, --init plan) tries in turn the uncertain actions that make a
+    # condition true (scenario 2: each table); false, the first of them only
+    plan_alternatives: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.task, str) or not self.task:
@@ -121,7 +129,8 @@ class LearnConfig:
             object.__setattr__(self, "pool", pool)
         _check(self, task)
         if self.start_from_plan and not self.initial_trees and getattr(task, "planning_model", None) is not None:
-            object.__setattr__(self, "initial_trees", (tree_to_text(planned_tree(task, self.faults, self.pool)),))
+            planned = planned_tree(task, self.faults, self.pool, self.plan_alternatives)
+            object.__setattr__(self, "initial_trees", (tree_to_text(planned),))
         object.__setattr__(
             self, "initial_trees", initial_tree_texts(self.initial_trees, task, self.pool, self.population)
         )
@@ -161,14 +170,16 @@ class LearnConfig:
         """Plain values, as ``config.toml`` and checkpoints hold them. ``initial_trees`` is
         left out when empty, so that a run without initial trees writes the configuration
         that folders written before the field existed hold (and those folders resume); so
-        are ``start_from_plan`` when false, the polishing fields when polishing is off, and
-        ``polish_branches`` and ``polish_quick_screen`` when false or 0."""
+        are ``start_from_plan`` and ``plan_alternatives`` when false, the polishing fields
+        when polishing is off, and ``polish_branches`` and ``polish_quick_screen`` when
+        false or 0."""
         values = asdict(self)
         trees = values.pop("initial_trees")
         if trees:
             values["initial_trees"] = list(trees)
-        if not values["start_from_plan"]:
-            del values["start_from_plan"]
+        for name in ("start_from_plan", "plan_alternatives"):
+            if not values[name]:
+                del values[name]
         if not values["polish_edits"]:
             for name in POLISH_FIELDS:
                 del values[name]
@@ -225,7 +236,8 @@ def _check(config: LearnConfig, task: Task) -> None:
         ):
             raise EvobtError(f"{name} must be a finite number, not {value!r}")
         object.__setattr__(config, name, float(value))
-    for name in ("reevaluate", "fresh_offspring", "simplify", "start_from_plan", "polish_branches"):
+    flags = ("reevaluate", "fresh_offspring", "simplify", "start_from_plan", "plan_alternatives", "polish_branches")
+    for name in flags:
         if not isinstance(getattr(config, name), bool):
             raise EvobtError(f"{name} must be true or false")
     for name in ("faults", "pool", "preset", "search"):

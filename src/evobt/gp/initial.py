@@ -36,8 +36,9 @@ def initial_tree_texts(values: object, task: Task, pool: str, population: int) -
     return tuple(texts)
 
 
-def planned_tree(task: Task, faults: str, pool: str) -> Tree:
-    """The planner's tree for a run's task, fault level and pool (``--init plan``)."""
+def planned_tree(task: Task, faults: str, pool: str, alternatives: bool) -> Tree:
+    """The planner's tree for a run's task, fault level and pool (``--init plan``);
+    ``alternatives``: see :func:`evobt.plan.make_plan`."""
     from evobt.plan import make_plan  # the planner simulates episodes: only runs that start from a plan load it
 
-    return make_plan(task, faults=faults, pool=pool).tree
+    return make_plan(task, faults=faults, pool=pool, alternatives=alternatives).tree

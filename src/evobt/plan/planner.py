@@ -4,7 +4,11 @@ In the manner of Colledanchise, Almeida and Ögren (ICRA 2019): start from a Seq
 the goal conditions and play it in the simulator. While the episode fails:
 
 - a condition that fails becomes ``f( C s( N1 .. Nk A ) )``: C, or an action A whose
-  rule makes C true, preceded by the rule's needs that the pool can check;
+  rule makes C true, preceded by the rule's needs that the pool can check. With
+  ``alternatives``, when several uncertain rules make C true and the pool can check what
+  marks each as tried, C becomes ``f( C s( f( T1 s( .. A1 ) ) f( T2 s( .. A2 ) ) .. ) )``:
+  each untried one in turn, so a failed attempt moves on to the next on the next tick
+  (scenario 2: search table 0, then 1, then 2);
 - an action that fails gets, right before it, the shortest run of actions that brings
   about its needs the tree cannot check (:mod:`evobt.plan.prepare`), once.
 
@@ -84,8 +88,10 @@ def _model_of(task: Any) -> PlanningModel:
 
 
 class _Planner:
-    def __init__(self, task: Any, model: PlanningModel, pool: str, level: str, goal: tuple[str, ...]) -> None:
+    def __init__(self, task: Any, model: PlanningModel, pool: str, level: str, goal: tuple[str, ...],
+                 alternatives: bool) -> None:
         self.task, self.model, self.pool, self.level, self.goal = task, model, pool, level, goal
+        self.try_alternatives = alternatives
         vocabulary = task.pools[pool].vocabulary
         self.checked = set(vocabulary.conditions)
         self.actions = set(vocabulary.actions)
@@ -97,11 +103,24 @@ class _Planner:
         """The rules that may bring about ``rule``'s unchecked needs (:mod:`evobt.plan.prepare`)."""
         return usable_rules(self.model.rules, self.actions, set(rule.needs) & self.checked)
 
+    def usable_achievers(self, name: str) -> list[ActionRule]:
+        """The rules that make ``name`` true, of actions in the pool and not needing ``name``."""
+        return [rule for rule in self.model.achievers(name) if rule.action in self.actions and name not in rule.needs]
+
+    def alternatives(self, name: str) -> list[ActionRule]:
+        """The uncertain rules to try in turn for ``name``, in declaration order: when
+        asked for, and when at least two make it true with a mark the pool can check."""
+        if not self.try_alternatives:
+            return []
+        tried = [rule for rule in self.usable_achievers(name)
+                 if rule.tried in self.checked and rule.tried != name]
+        return tried if len(tried) > 1 else []
+
     def achiever(self, name: str, wanted_by: ActionRule | None) -> ActionRule:
         """The rule to make condition ``name`` true: of an action in the pool, not needing
         the condition itself; first the one that also brings about most of what the rule
         wanting the condition needs and cannot check."""
-        usable = [rule for rule in self.model.achievers(name) if rule.action in self.actions and name not in rule.needs]
+        usable = self.usable_achievers(name)
         if not usable:
             raise PlanError(f"no action in pool {self.pool!r} makes {name!r} true, so the goal cannot be reached")
         wanted = set(wanted_by.needs) - self.checked if wanted_by else set()
@@ -122,15 +141,23 @@ class _Planner:
         return holding
 
     def expand_condition(self, step: Step, state: frozenset[str]) -> Control:
-        """``f( C s( checks A ) )``; A comes with the actions that bring about its unchecked
-        needs when they can be foreseen from ``state``, the world where C failed."""
-        rule = self.achiever(step.token, step.wanted_by)
+        """``f( C s( checks A ) )``, or C's alternatives each guarded by its mark."""
+        condition = Step(step.token, wanted_by=step.wanted_by)
+        alternatives = self.alternatives(step.token)
+        if not alternatives:
+            return Control(FALLBACK, [condition, self.attempt(self.achiever(step.token, step.wanted_by), state)])
+        untried = [Control(FALLBACK, [Step(rule.tried), self.attempt(rule, state)]) for rule in alternatives]
+        return Control(FALLBACK, [condition, sequence(untried)])
+
+    def attempt(self, rule: ActionRule, state: frozenset[str]) -> Control:
+        """``s( checks A )``: A comes with the actions that bring about its unchecked needs
+        when they can be foreseen from ``state``, the world where the condition failed."""
         checks: list[Node] = [Step(name, wanted_by=rule) for name in rule.needs if name in self.checked]
         action = Step(rule.action, rule=rule)
         preparation = shortest_preparation(self.expected(state, rule), rule.needs, self.preparing(rule)) or []
         action.prepared = bool(preparation)
         steps: list[Node] = [Step(r.action, rule=r, prepared=True) for r in preparation]
-        return Control(FALLBACK, [Step(step.token, wanted_by=step.wanted_by), sequence([*checks, *steps, action])])
+        return sequence([*checks, *steps, action])
 
     def prepare(self, root: Node, step: Step, trace: Trace) -> str:
         """Put the actions that bring about ``step``'s unchecked needs before it; '' when
@@ -207,9 +234,11 @@ class _Planner:
 
 
 def make_plan(task: Any, *, faults: str | None = None, pool: str | None = None,
-              goal: Sequence[str] | None = None) -> Plan:
+              goal: Sequence[str] | None = None, alternatives: bool = True) -> Plan:
     """Plan a tree for ``task`` at fault level ``faults`` (its pool by default) towards
-    ``goal`` (the task's declared goal by default)."""
+    ``goal`` (the task's declared goal by default). ``alternatives``: try the uncertain
+    rules that make a condition true in turn; without, the first one only (the plans of
+    the ``plan-racing`` presets, which learn from them)."""
     model = _model_of(task)
     faults = faults if faults is not None else task.default_faults
     if faults not in task.fault_levels:
@@ -224,4 +253,4 @@ def make_plan(task: Any, *, faults: str | None = None, pool: str | None = None,
             raise PlanError(f"goal {name!r} is not a condition of task {task.name!r}")
         if name not in task.pools[pool].leaves:
             raise PlanError(f"goal {name!r} is not in pool {pool!r}, so no tree of the run can check it")
-    return _Planner(task, model, pool, planning_level(task, faults), goal).run()
+    return _Planner(task, model, pool, planning_level(task, faults), goal, alternatives).run()

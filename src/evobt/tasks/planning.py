@@ -6,7 +6,10 @@ A task may declare a :class:`PlanningModel` as its ``planning_model`` attribute:
 - ``rules``: one :class:`ActionRule` per way an action changes the world: the action,
   the conditions it ``needs``, and those it ``makes_true`` and ``makes_false``. An action
   whose effect depends on the state (``place_at_goal`` puts down whichever brick is held)
-  gets one rule per case;
+  gets one rule per case. A rule whose effects the world decides, not its needs, names
+  the condition that says it was ``tried`` (scenario 2's pick at table k finds the cube
+  only where it lies, and marks ``tablek_visited?`` either way): the planner then tries
+  such rules in turn, each once;
 - ``facts``: names for what the vocabulary has no condition for (where the robot stands,
   say). Rules may need and change facts; a tree can never check one, so the planner
   brings them about with actions run unconditionally, right before the action that
@@ -31,12 +34,18 @@ from evobt.genome.tokens import Vocabulary
 @dataclass(frozen=True)
 class ActionRule:
     """One way ``action`` changes the world: when ``needs`` hold, it makes ``makes_true``
-    true and ``makes_false`` false."""
+    true and ``makes_false`` false.
+
+    ``tried``, when given, is one of ``makes_true`` that the action makes true even when
+    its other effects do not come about: the rule is uncertain (no condition foresees
+    whether it works), and the tree can tell that it was tried.
+    """
 
     action: str
     needs: tuple[str, ...] = ()
     makes_true: tuple[str, ...] = ()
     makes_false: tuple[str, ...] = ()
+    tried: str = ""
 
     def __post_init__(self) -> None:
         for name in ("needs", "makes_true", "makes_false"):
@@ -75,12 +84,13 @@ def _strings(entry: Mapping[str, Any], key: str, where: str) -> tuple[str, ...]:
     return tuple(value)
 
 
-RULE_KEYS = {"action", "needs", "makes_true", "makes_false"}
+RULE_KEYS = {"action", "needs", "makes_true", "makes_false", "tried"}
 
 
 def planning_model_from_toml(text: str, source: str = "planning declarations") -> PlanningModel:
     """The model of a TOML text: ``goal`` and ``facts`` lists, and ``[[rule]]`` tables
-    with ``action``, ``needs``, ``makes_true`` and ``makes_false``."""
+    with ``action``, ``needs``, ``makes_true``, ``makes_false`` and, for an uncertain
+    rule, ``tried``."""
     try:
         table = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -101,7 +111,10 @@ def planning_model_from_toml(text: str, source: str = "planning declarations") -
         if not isinstance(action, str):
             raise EvobtError(f"{where}: 'action' must name an action")
         lists = (_strings(entry, key, where) for key in ("needs", "makes_true", "makes_false"))
-        rules.append(ActionRule(action, *lists))
+        tried = entry.get("tried", "")
+        if not isinstance(tried, str):
+            raise EvobtError(f"{where}: 'tried' must name a condition")
+        rules.append(ActionRule(action, *lists, tried=tried))
     return PlanningModel(_strings(table, "goal", source), tuple(rules), _strings(table, "facts", source))
 
 
@@ -133,6 +146,8 @@ def planning_problems(model: object, vocabulary: Vocabulary) -> list[str]:
                 problems.append(f"{where}: {key} names {_listed(unknown)}, neither a condition nor a declared fact")
         if not rule.makes_true and not rule.makes_false:
             problems.append(f"{where} changes nothing (give makes_true or makes_false)")
+        if rule.tried and (rule.tried not in rule.makes_true or not vocabulary.is_condition(rule.tried)):
+            problems.append(f"{where}: tried names {rule.tried!r}, which must be a condition it makes true")
     needed = set(model.goal)
     for rule in model.rules:
         needed.update(rule.needs)

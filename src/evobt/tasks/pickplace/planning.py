@@ -6,7 +6,9 @@ condition for where the robot stands, where the head points, or which cube is he
 those are *facts* here (``at_pick0``, ``head_up``, ``carrying0``, ...): the planner brings
 them about with actions run unconditionally before the action that needs them
 (``up move_place down`` before ``place``), never with a condition. The rules describe
-the nominal case: what a transition does when no fault strikes.
+the nominal case: what a transition does when no fault strikes. Scenario 2's cube lies
+at one of the three pick tables and no condition says which: its picks are uncertain
+rules that mark their table visited (``tried``), which the planner can try in turn.
 
 Left out, because no plan needs them: picking at the place table, the distractor moves
 and the arm moves other than ``tuck`` (which all only make things false).
@@ -25,6 +27,14 @@ CARRYING = tuple(f"carrying{cube}" for cube in TABLES)
 PLACED = tuple(f"cube{cube}_placed?" for cube in TABLES)
 
 
+def _pick_tables(scenario: int, cube: int) -> tuple[int, ...]:
+    """Where ``cube`` may be picked: at its own table; in scenario 2 the one cube lies at
+    any of the three, so a pick there is uncertain and marks its table visited."""
+    if scenario == 2:
+        return TABLES
+    return (cube,) if scenario == 3 else (0,)
+
+
 def _rules(scenario: int) -> list[ActionRule]:
     rules = [
         ActionRule("localise", makes_true=("localised?",)),
@@ -38,11 +48,11 @@ def _rules(scenario: int) -> list[ActionRule]:
             rules.append(ActionRule(move, ("localised?", "head_up", arm), (place,), elsewhere))
     cubes = (0,) if scenario != 3 else TABLES
     for cube in cubes:
-        table = cube if scenario == 3 else 0  # scenario 2 is planned for the cube at table 0
-        rules.append(ActionRule(
-            "pick", ("localised?", "head_down", "tucked?", f"at_pick{table}"),
-            ("have_block?", f"carrying{cube}", f"table{table}_visited?"),
-            ("tucked?", "not_have_block?", *PLACED)))
+        for table in _pick_tables(scenario, cube):
+            rules.append(ActionRule(
+                "pick", ("localised?", "head_down", "tucked?", f"at_pick{table}"),
+                ("have_block?", f"carrying{cube}", f"table{table}_visited?"),
+                ("tucked?", "not_have_block?", *PLACED), tried=f"table{table}_visited?" if scenario == 2 else ""))
     for cube in cubes:
         done = ("task_done?",) if scenario != 3 else ()
         rules.append(ActionRule(
