@@ -192,6 +192,8 @@ def test_polishing_without_faults_takes_the_best_neighbour_on_one_episode() -> N
 def test_the_default_preset_polishes_with_branches_and_the_older_presets_as_before() -> None:
     config = make_config({})
     assert DEFAULT_PRESET == "plan-alternatives-racing-polish-branches" and config.preset == DEFAULT_PRESET
+    assert config.plan_alternatives and config.episode_budget == 5_000_000
+    assert make_config({"preset": "plan-racing-polish-branches"}).episode_budget == 7_000_000
     assert config.polish_edits > 0 and config.polish_branches and not config.simplify and config.search == "racing"
     assert config.polish_share == 0.6 and 0 < config.polish_quick_screen < config.polish_screen
     for preset in ("plan-racing", "racing", "paper", "authors-code"):

@@ -155,7 +155,8 @@ def test_a_model_reads_from_toml() -> None:
 
 @pytest.mark.parametrize(("text", "problem"), [
     ("goal = [", "is not valid TOML"),
-    ('[[rule]]\naction = "walk"\nmakes_true = ["through?"]\ntried = ["through?"]', "rule 1: 'tried' must name a condition"),
+    ('[[rule]]\naction = "walk"\nmakes_true = ["through?"]\ntried = ["through?"]',
+     "rule 1: 'tried' must name a condition"),
     ("goals = []", "unknown key 'goals'"),
     ('goal = "through?"', "'goal' must be a list of names"),
     ('[[rule]]\naction = "walk"\nneeds = "x?"', "rule 1: 'needs' must be a list of names"),

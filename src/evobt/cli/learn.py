@@ -38,11 +38,13 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--preset",
         choices=tuple(PRESETS),
-        help="search and parameters: plan-racing-polish-branches (default: evobt's racing search, started from "
-        "the planner's tree when the task declares preconditions and effects, its chosen tree polished by a local "
-        "search that also adds guarded branches), plan-racing-polish (the same, one edit at a time), plan-racing "
-        "(the same, simplified instead of polished), racing (from random trees only), paper (the paper's GP, "
-        "Table I), authors-code (the paper's GP as in the authors' script)",
+        help="search and parameters: plan-alternatives-racing-polish-branches (default: evobt's racing search, "
+        "started from the planner's tree when the task declares preconditions and effects, uncertain actions tried "
+        "in turn, its chosen tree polished by a local search that also adds guarded branches), "
+        "plan-racing-polish-branches (the same, from the plan of the first uncertain action only), "
+        "plan-racing-polish (that, one edit at a time), plan-racing (that, simplified instead of polished), "
+        "racing (from random trees only), paper (the paper's GP, Table I), authors-code (the paper's GP as in "
+        "the authors' script)",
     )
     parser.add_argument(
         "--init",

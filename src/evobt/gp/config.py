@@ -7,7 +7,8 @@ is polished by a local search, :mod:`evobt.gp.polish`), ``plan-racing-polish-bra
 (the same, its polishing also trying guarded branches, with a quick first screen, on at
 most 0.6 times the episodes the evolution spent),
 ``plan-alternatives-racing-polish-branches`` (the default: the same, from a plan that
-tries uncertain actions in turn, :func:`evobt.plan.make_plan`), ``paper`` (the
+tries uncertain actions in turn, :func:`evobt.plan.make_plan`, on 5 million episodes
+instead of 7 so that its larger scenario 2 trees fit in two minutes), ``paper`` (the
 paper's GP) and ``authors-code`` (the variant of the authors' main script: 4 offspring
 per mutation parent; mutation 50 % add, 20 % delete, 30 % change). A configuration is
 plain data: it is written to ``config.toml`` in the run folder and can be read back with
@@ -47,7 +48,7 @@ PRESETS["plan-racing-polish-branches"] = {
     **PRESETS["plan-racing-polish"], "polish_branches": True, "polish_quick_screen": 100, "polish_share": 0.6,
 }
 PRESETS["plan-alternatives-racing-polish-branches"] = {
-    **PRESETS["plan-racing-polish-branches"], "plan_alternatives": True,
+    **PRESETS["plan-racing-polish-branches"], "plan_alternatives": True, "episode_budget": 5_000_000,
 }
 DEFAULT_PRESET = "plan-alternatives-racing-polish-branches"
 SEARCH_NAMES = ("racing", "paper-gp")
