@@ -371,6 +371,9 @@ def test_plan_prints_a_tree_or_json() -> None:
     record = json.loads(as_json.stdout)
     assert record["reached"] and record["pool"] == "scenario1" and record["level"] == "deterministic"
     assert " ".join(record["tree"]) == text.stdout.strip()
+    searched = evobt_cli("plan", "--scenario", "2").stdout.strip()
+    first_only = evobt_cli("plan", "--scenario", "2", "--no-alternatives").stdout.strip()
+    assert searched == TABLE_SEARCH_PLAN and first_only == make_plan(PickPlaceTask(2), alternatives=False).text
 
 
 @pytest.mark.parametrize(("args", "problem"), [
