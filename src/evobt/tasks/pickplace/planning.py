@@ -28,8 +28,8 @@ PLACED = tuple(f"cube{cube}_placed?" for cube in TABLES)
 
 
 def _pick_tables(scenario: int, cube: int) -> tuple[int, ...]:
-    """Where ``cube`` may be picked: at its own table; in scenario 2 the one cube lies at
-    any of the three, so a pick there is uncertain and marks its table visited."""
+    """Where ``cube`` may lie: at its own table; in scenario 2 at any of the three, so a
+    pick at one of them is uncertain, and marks its table visited either way."""
     if scenario == 2:
         return TABLES
     return (cube,) if scenario == 3 else (0,)
@@ -48,11 +48,13 @@ def _rules(scenario: int) -> list[ActionRule]:
             rules.append(ActionRule(move, ("localised?", "head_up", arm), (place,), elsewhere))
     cubes = (0,) if scenario != 3 else TABLES
     for cube in cubes:
-        for table in _pick_tables(scenario, cube):
+        tables = _pick_tables(scenario, cube)
+        for table in tables:
+            visited = f"table{table}_visited?"
             rules.append(ActionRule(
                 "pick", ("localised?", "head_down", "tucked?", f"at_pick{table}"),
-                ("have_block?", f"carrying{cube}", f"table{table}_visited?"),
-                ("tucked?", "not_have_block?", *PLACED), tried=f"table{table}_visited?" if scenario == 2 else ""))
+                ("have_block?", f"carrying{cube}", visited),
+                ("tucked?", "not_have_block?", *PLACED), tried=visited if len(tables) > 1 else ""))
     for cube in cubes:
         done = ("task_done?",) if scenario != 3 else ()
         rules.append(ActionRule(
