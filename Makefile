@@ -25,7 +25,7 @@ lint: install
 	$(BIN)/ruff check src tests
 
 test: install lint
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto
 
 bench: install
 	$(BIN)/evobt bench

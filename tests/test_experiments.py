@@ -154,8 +154,7 @@ def test_the_search_experiment_compares_both_searches_on_the_same_seeds_and_epis
     assert not result.failures
     with open(folder / "search.csv", newline="") as handle:
         rows = list(csv.DictReader(handle))
-    methods = {"paper", "racing", "plan-racing", "plan-racing-polish", "plan-racing-polish-branches",
-               "plan-alternatives-racing-polish-branches"}
+    methods = {"paper", "racing", "plan-racing", "plan-racing-polish", "plan-racing-polish-branches", "default"}
     assert len(rows) == 7 * len(methods) and {row["method"] for row in rows} == methods
     by_target: dict[str, list[dict[str, str]]] = {}
     for row in rows:
@@ -197,7 +196,7 @@ def test_a_planning_comparison_sets_the_planner_alone_beside_gp_with_and_without
     planned = make_plan(PickPlaceTask(1), faults="stoch3").text
     started = tomllib.loads((folder / "plan-racing-s1-stoch3" / "run-1" / "config.toml").read_text())
     alone = tomllib.loads((folder / "racing-s1-stoch3" / "run-1" / "config.toml").read_text())
-    assert started["initial_trees"] == [planned] and started["preset"] == "plan-racing"
+    assert started["initial_trees"] == [planned] and started["start_from_plan"] and started["preset"] == "racing"
     assert "initial_trees" not in alone
     with open(folder / "planning.csv", newline="") as handle:
         rows = list(csv.DictReader(handle))

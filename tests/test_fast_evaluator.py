@@ -139,7 +139,7 @@ def test_edited_solutions_score_identically(chunk: int) -> None:
 
 def gp_sampled_trees(pool_name: str, seed: int, count: int) -> list[Tree]:
     """Trees as a GP run meets them: random initial trees, then chains of mutations and crossovers."""
-    from evobt.gp.operators import ADD, CHANGE, DELETE, Operators
+    from evobt.gp.paper.operators import ADD, CHANGE, DELETE, Operators
     from evobt.rng import RandomStream
     from evobt.tasks.pickplace.pools import pool
 
@@ -163,7 +163,7 @@ def gp_sampled_trees(pool_name: str, seed: int, count: int) -> list[Tree]:
 
 @pytest.mark.parametrize("pool_name", ["scenario1-high-noise", "scenario1-safety", "scenario2", "scenario3"])
 def test_gp_sampled_trees_score_identically(pool_name: str) -> None:
-    pytest.importorskip("evobt.gp.operators")
+    pytest.importorskip("evobt.gp.paper.operators")
     _compare(gp_sampled_trees(pool_name, seed=len(pool_name), count=250), seed=20)
 
 

@@ -8,8 +8,8 @@ import pytest
 
 from evobt.genome.tokens import Vocabulary
 from evobt.gp.config import make_config
-from evobt.gp.newcomers import PythonNewcomers, make_newcomers
-from evobt.gp.operators import Operators
+from evobt.gp.paper.operators import Operators
+from evobt.gp.racing.newcomers import PythonNewcomers, make_newcomers
 from evobt.gp.structure import StructureChecker
 from evobt.rng import RandomStream
 from test_gp_variation_compiled import VOCABULARIES, grown_population, scored_around

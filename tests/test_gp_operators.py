@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from evobt.genome import is_valid, tree_length
-from evobt.gp.operators import ADD, CHANGE, DELETE, Operators
+from evobt.gp.paper.operators import ADD, CHANGE, DELETE, Operators
 from evobt.gp.structure import StructureChecker
 from evobt.rng import RandomStream
 from evobt.tasks.pickplace.behaviors import VOCABULARY

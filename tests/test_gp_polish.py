@@ -12,8 +12,8 @@ from evobt.errors import EvobtError
 from evobt.evaluate.scoring import make_task_scorer
 from evobt.genome.tokens import Tree
 from evobt.gp.config import DEFAULT_PRESET, POLISH_FIELDS, make_config
-from evobt.gp.neighbours import guarded_branches, insertions, moves, neighbours, replacements, swaps
-from evobt.gp.polish import paired_gain, polish
+from evobt.gp.racing.neighbours import guarded_branches, insertions, moves, neighbours, replacements, swaps
+from evobt.gp.racing.polish import paired_gain, polish
 from evobt.gp.structure import StructureChecker
 from evobt.learn import learn
 
@@ -191,7 +191,7 @@ def test_polishing_without_faults_takes_the_best_neighbour_on_one_episode() -> N
 
 def test_the_default_preset_polishes_with_branches_and_the_older_presets_as_before() -> None:
     config = make_config({})
-    assert DEFAULT_PRESET == "plan-alternatives-racing-polish-branches" and config.preset == DEFAULT_PRESET
+    assert DEFAULT_PRESET == "default" and config.preset == DEFAULT_PRESET
     assert config.plan_alternatives and config.episode_budget == 5_000_000
     assert make_config({"preset": "plan-racing-polish-branches"}).episode_budget == 7_000_000
     assert config.polish_edits > 0 and config.polish_branches and not config.simplify and config.search == "racing"

@@ -13,13 +13,14 @@ from evobt.evaluate.scoring import make_task_scorer
 from evobt.genome.tokens import Tree, tree_length
 from evobt.gp.cache import FitnessCache
 from evobt.gp.config import make_config
-from evobt.gp.grafting import graft
-from evobt.gp.racing import Archipelago, Island, RacingSearch
+from evobt.gp.paper.variation import make_operators
+from evobt.gp.racing.grafting import graft
+from evobt.gp.racing.islands import Archipelago, Island
+from evobt.gp.racing.search import RacingSearch
+from evobt.gp.racing.simplify import removals
 from evobt.gp.search import SearchState
 from evobt.gp.searches import make_search
-from evobt.gp.simplify import removals
 from evobt.gp.structure import StructureChecker
-from evobt.gp.variation import make_operators
 from evobt.learn import learn
 from evobt.rng import RandomStream
 
@@ -56,7 +57,7 @@ def recording_scorer(calls: list[tuple[Tree, int]]):
 
 
 def test_the_default_preset_is_the_racing_search_and_the_paper_presets_stay_the_paper_gp() -> None:
-    assert make_config({}).search == "racing" and make_config({}).preset == "plan-alternatives-racing-polish-branches"
+    assert make_config({}).search == "racing" and make_config({}).preset == "default"
     assert make_config({"preset": "plan-racing"}).search == "racing"
     assert make_config({"preset": "racing"}).search == "racing"
     assert make_config({"preset": "paper"}).search == "paper-gp"

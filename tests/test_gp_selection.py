@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from evobt.gp.selection import elites, tournament
+from evobt.gp.paper.selection import elites, tournament
 from evobt.rng import RandomStream
 
 

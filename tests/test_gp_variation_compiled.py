@@ -15,9 +15,9 @@ from evobt.gp import compiled as gp_compiled
 from evobt.gp.cache import FitnessCache
 from evobt.gp.compiled import VARIATION_ENV
 from evobt.gp.config import PRESETS, LearnConfig, make_config
-from evobt.gp.operators import ADD, CHANGE, DELETE, Operators
-from evobt.gp.selection import tournament
-from evobt.gp.variation import PythonVariation, make_tournament, make_variation
+from evobt.gp.paper.operators import ADD, CHANGE, DELETE, Operators
+from evobt.gp.paper.selection import tournament
+from evobt.gp.paper.variation import PythonVariation, make_tournament, make_variation
 from evobt.learn import learn
 from evobt.rng import RandomStream
 from evobt.tasks.pickplace.pools import pool

@@ -18,7 +18,7 @@ SOURCE = Path(__file__).resolve().parents[1] / "src"
 # Lowest first. A layer is a top-level part of evobt: a sub-package, a module, or the
 # package itself ("evobt": its __init__, which holds the version and the public API).
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("errors", "rng", "stats"),
+    ("errors", "rng", "stats", "version"),
     ("genome",),
     ("engine",),
     ("tasks",),

@@ -18,7 +18,7 @@ import pytest
 from evobt.errors import EvobtError
 from evobt.evaluate.scoring import make_task_scorer
 from evobt.gp.config import make_config
-from evobt.gp.racing import RacingSearch
+from evobt.gp.racing.search import RacingSearch
 from evobt.gp.search import SearchState
 from evobt.gp.searches import make_search
 from evobt.learn import last_population, learn, resume

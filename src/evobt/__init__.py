@@ -4,12 +4,11 @@ The paper's pick-and-place task is built in; :func:`evaluate` scores a tree on i
 :func:`check_task` tries a task of your own (see ``docs/tasks.md``).
 """
 
-__version__ = "0.1.0"
+import contextlib
 
-import contextlib  # noqa: E402
-
-from evobt.evaluate import Evaluation, evaluate, evaluate_many  # noqa: E402
-from evobt.tasks.check import check_task  # noqa: E402
+from evobt.evaluate import Evaluation, evaluate, evaluate_many
+from evobt.tasks.check import check_task
+from evobt.version import __version__
 
 # The compiled GP loops register themselves with evobt.gp, which sits below evobt.fast and
 # never imports it; this import runs before any other evobt module. Not built: Python loops.

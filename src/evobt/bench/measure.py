@@ -145,8 +145,8 @@ def learning_timing(faults: str, generations: int, engine: str) -> LearningTimin
     try:
         from evobt.evaluate.scoring import make_scorer
         from evobt.gp.config import LearnConfig
-        from evobt.gp.loop import Evolution
-        from evobt.gp.variation import PythonVariation
+        from evobt.gp.paper.loop import Evolution
+        from evobt.gp.paper.variation import PythonVariation
         from evobt.tasks.pickplace.pools import pool
 
         config = LearnConfig(scenario=1, faults=faults, generations=generations, seed=SEED, preset="paper")

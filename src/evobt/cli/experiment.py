@@ -12,11 +12,11 @@ import os
 import sys
 from pathlib import Path
 
-from evobt.cli.options import whole_number
+from evobt.cli.options import preset_name, whole_number
 from evobt.errors import EvobtError
 from evobt.experiments import EXPERIMENTS, Experiment, experiment, run_experiment, task_faults_experiment
 from evobt.experiments.paper import PAPER_EXPERIMENTS, run_paper
-from evobt.gp.config import PRESETS
+from evobt.gp.presets import OFFERED_PRESETS
 from evobt.rng import MAX_SEED
 from evobt.tasks.registry import load_task
 
@@ -34,7 +34,7 @@ def register(commands: argparse._SubParsersAction) -> None:
         "--generations", type=whole_number(1), help="generations (default: the preset's, 8000 for the paper's GP)"
     )
     parser.add_argument(
-        "--preset", choices=tuple(PRESETS), default="paper",
+        "--preset", type=preset_name, default="paper", metavar="{" + ",".join(OFFERED_PRESETS) + "}",
         help="search of every run (default paper: the paper's GP); 'search' sets its own, 'paper' takes no other",
     )
     parser.add_argument("--jobs", type=whole_number(1, 1024), default=os.cpu_count() or 1, help="parallel runs")

@@ -7,9 +7,10 @@ import sys
 from pathlib import Path
 
 from evobt.cli.init_sources import initial_trees
-from evobt.cli.options import non_negative_number, whole_number
+from evobt.cli.options import non_negative_number, preset_name, whole_number
 from evobt.errors import EvobtError
-from evobt.gp.config import PRESETS, load_config_file, make_config, with_overrides
+from evobt.gp.config import load_config_file, make_config, with_overrides
+from evobt.gp.presets import OFFERED_PRESETS
 from evobt.learn import learn, resume
 from evobt.rng import MAX_SEED
 from evobt.tasks.pickplace.faults import FAULT_LEVELS
@@ -37,14 +38,12 @@ def register(commands: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--preset",
-        choices=tuple(PRESETS),
-        help="search and parameters: plan-alternatives-racing-polish-branches (default: evobt's racing search, "
-        "started from the planner's tree when the task declares preconditions and effects, uncertain actions tried "
-        "in turn, its chosen tree polished by a local search that also adds guarded branches), "
-        "plan-racing-polish-branches (the same, from the plan of the first uncertain action only), "
-        "plan-racing-polish (that, one edit at a time), plan-racing (that, simplified instead of polished), "
-        "racing (from random trees only), paper (the paper's GP, Table I), authors-code (the paper's GP as in "
-        "the authors' script)",
+        type=preset_name,
+        metavar="{" + ",".join(OFFERED_PRESETS) + "}",
+        help="search and parameters: default (evobt's best search of this version: racing, started from the "
+        "planner's tree when the task declares preconditions and effects, its chosen tree polished by a local "
+        "search), racing (the racing search from random trees only), paper (the paper's GP, Table I), "
+        "authors-code (the paper's GP as in the authors' script); the presets of earlier versions are still read",
     )
     parser.add_argument(
         "--init",

@@ -6,6 +6,7 @@ import argparse
 import math
 
 from evobt.errors import EvobtError
+from evobt.gp.presets import OFFERED_PRESETS, PRESETS
 from evobt.rng import MAX_SEED
 from evobt.tasks.base import Task
 from evobt.tasks.pickplace.faults import FAULT_LEVELS
@@ -25,6 +26,13 @@ def whole_number(low: int, high: int | None = None):
         return value
 
     return parse
+
+
+def preset_name(text: str) -> str:
+    """A preset: one offered now, or one an earlier version offered (their run folders name them)."""
+    if text not in PRESETS:
+        raise argparse.ArgumentTypeError(f"unknown preset {text!r}; known presets: {', '.join(OFFERED_PRESETS)}")
+    return text
 
 
 def non_negative_number(text: str) -> float:

@@ -106,11 +106,21 @@ TARGETS: tuple[Target, ...] = (
     Target("s3-stoch3", "scenario 3, stoch3", {"scenario": 3, "faults": "stoch3"}, THREE_CUBES),
 )
 """The seven conditions on which evobt's search is measured against the paper's GP."""
-SEARCH_PRESETS = (
-    "paper", "racing", "plan-racing", "plan-racing-polish", "plan-racing-polish-branches",
-    "plan-alternatives-racing-polish-branches",
+_PLAN = {"preset": "racing", "start_from_plan": True}
+_POLISH = {**_PLAN, "polish_edits": 20, "simplify": False}
+_BRANCHES = {**_POLISH, "polish_branches": True, "polish_quick_screen": 100, "polish_share": 0.6}
+SEARCH_METHODS: tuple[Method, ...] = (
+    Method("paper", "paper", {"preset": "paper"}),
+    Method("racing", "racing", {"preset": "racing"}),
+    Method("plan-racing", "racing from the plan", _PLAN),
+    Method("plan-racing-polish", "racing from the plan, polished", _POLISH),
+    Method("plan-racing-polish-branches", "racing from the plan, polished with branches", _BRANCHES),
+    Method("default", "default", {"preset": "default"}),
 )
-SEARCHES = Comparison(TARGETS, tuple(Method(preset, preset, {"preset": preset}) for preset in SEARCH_PRESETS))
+"""The paper's GP, then the default search's design step by step (each its switches over
+``racing``), then the default: the plan of the four middle ones tries only the first
+uncertain action (``plan_alternatives`` false)."""
+SEARCHES = Comparison(TARGETS, SEARCH_METHODS)
 
 
 BRICKS_CLUTTER_BUDGET = 500_000
@@ -125,7 +135,7 @@ where the cube is, so a plan covers one of its three layouts), and the cluttered
 PLANNING = Comparison(
     PLANNING_TARGETS,
     (Method("racing", "GP alone", {"preset": "racing"}),
-     Method("plan-racing", "planner + GP", {"preset": "plan-racing"})),
+     Method("plan-racing", "planner + GP", _PLAN)),
     plans=True,
 )
 

@@ -1,12 +1,12 @@
 /* The GP's offspring-making, compiled: the same draws and the same offspring as
- * evobt.gp.variation.PythonVariation, and the same grafts and random trees as
- * evobt.gp.newcomers.PythonNewcomers, on trees of small integer token codes. The
+ * evobt.gp.paper.variation.PythonVariation, and the same grafts and random trees as
+ * evobt.gp.racing.newcomers.PythonNewcomers, on trees of small integer token codes. The
  * knockout tournament and the fitness cache's requests, which draw from the same
  * stream, are here too.
  *
  * Codes: 0 "s(", 1 "f(", 2 ")", then the pool's conditions, then its actions (the
  * order of the ``tokens`` tuple given to Variation()). Every operator below mirrors its
- * Python counterpart in evobt/gp/operators.py line by line, including every random draw,
+ * Python counterpart in evobt/gp/paper/operators.py line by line, including every random draw,
  * so the random stream ends in the same state. Population trees must be well formed
  * (one root, balanced brackets) and use only pool tokens; otherwise ``offspring``
  * returns None before drawing anything and the caller uses the Python definition.
@@ -71,7 +71,7 @@ static int write_state(PyObject *rng, const Rng *r) {
     return failed;
 }
 
-/* ----- the knockout tournament of evobt.gp.selection ----- */
+/* ----- the knockout tournament of evobt.gp.paper.selection ----- */
 
 /* Writes the winners to work[0:n_winners]; work holds at least 3 * count entries. */
 static int tournament(const double *fitness, Py_ssize_t count, Py_ssize_t n_winners, Rng *r, Py_ssize_t *work) {
@@ -1193,10 +1193,10 @@ static PyMethodDef variation_methods[] = {
      "population tree is not a well-formed tree of pool tokens (nothing drawn then)"},
     {"grafts", (PyCFunction)variation_grafts, METH_VARARGS,
      "grafts(population, fitness, count, brood, rng, scored, max_graft) -> the graft children of count "
-     "tournament-chosen parents, as evobt.gp.newcomers.PythonNewcomers.grafts, or None as for offspring"},
+     "tournament-chosen parents, as evobt.gp.racing.newcomers.PythonNewcomers.grafts, or None as for offspring"},
     {"random_trees", (PyCFunction)variation_random_trees, METH_VARARGS,
      "random_trees(initial, total, length, rng, scored) -> initial, then fresh random trees up to total, as "
-     "evobt.gp.newcomers.PythonNewcomers.random_trees, or None when an initial tree is not of pool tokens"},
+     "evobt.gp.racing.newcomers.PythonNewcomers.random_trees, or None when an initial tree is not of pool tokens"},
     {NULL, NULL, 0, NULL},
 };
 
@@ -1376,7 +1376,7 @@ static PyObject *py_add_ranges(PyObject *self, PyObject *args) {
 
 static PyMethodDef module_methods[] = {
     {"tournament", py_tournament, METH_VARARGS,
-     "tournament(fitness, n_winners, rng) -> winner indices, as evobt.gp.selection.tournament"},
+     "tournament(fitness, n_winners, rng) -> winner indices, as evobt.gp.paper.selection.tournament"},
     {"request_all", py_request_all, METH_VARARGS,
      "request_all(counts, sums, pending, genomes, rng, reevaluate): FitnessCache.request_all on its dicts and list"},
     {"request_up_to", py_request_up_to, METH_VARARGS,

@@ -1,5 +1,5 @@
-"""The compiled variation: :class:`~evobt.gp.variation.PythonVariation`'s offspring, and the
-racing search's newcomers (:class:`~evobt.gp.newcomers.PythonNewcomers`), in C.
+"""The compiled variation: :class:`~evobt.gp.paper.variation.PythonVariation`'s offspring, and the
+racing search's newcomers (:class:`~evobt.gp.racing.newcomers.PythonNewcomers`), in C.
 
 Same population, fitness, random stream and ``scored`` mapping give the same crossover
 and mutation children, in the same order, and leave the stream in the same state (the
@@ -26,10 +26,10 @@ from evobt.fast import _variation as _c
 from evobt.genome.tokens import FALLBACK, SEQUENCE, UP, Tree
 from evobt.gp.compiled import register_compiled
 from evobt.gp.config import LearnConfig
-from evobt.gp.grafting import MAX_GRAFT
-from evobt.gp.newcomers import PythonNewcomers
-from evobt.gp.operators import Operators
-from evobt.gp.variation import MAX_ATTEMPTS, PythonVariation
+from evobt.gp.paper.operators import Operators
+from evobt.gp.paper.variation import MAX_ATTEMPTS, PythonVariation
+from evobt.gp.racing.grafting import MAX_GRAFT
+from evobt.gp.racing.newcomers import PythonNewcomers
 from evobt.rng import RandomStream
 
 
@@ -44,7 +44,7 @@ def _check_build() -> None:
 _check_build()
 
 tournament = _c.tournament
-"""The knockout tournament of :func:`evobt.gp.selection.tournament`, compiled: same winners, same draws."""
+"""The knockout tournament of :func:`evobt.gp.paper.selection.tournament`, compiled: same winners, same draws."""
 request_all = _c.request_all
 """``request_all(counts, sums, pending, genomes, rng, reevaluate)``: the loop of
 :meth:`evobt.gp.cache.FitnessCache.request_all` on the cache's dicts and pending list."""
@@ -75,7 +75,7 @@ def _compiled(config: LearnConfig, operators: Operators) -> _c.Variation:
 
 
 class CompiledVariation:
-    """The offspring rules of :mod:`evobt.gp.variation`, compiled."""
+    """The offspring rules of :mod:`evobt.gp.paper.variation`, compiled."""
 
     def __init__(self, config: LearnConfig, conditions: tuple[str, ...], actions: tuple[str, ...]) -> None:
         self._python = PythonVariation(config, conditions, actions)
@@ -91,7 +91,7 @@ class CompiledVariation:
 
 
 class CompiledNewcomers:
-    """The racing search's newcomers (:mod:`evobt.gp.newcomers`), compiled."""
+    """The racing search's newcomers (:mod:`evobt.gp.racing.newcomers`), compiled."""
 
     def __init__(self, config: LearnConfig, conditions: tuple[str, ...], actions: tuple[str, ...]) -> None:
         self._python = PythonNewcomers(config, conditions, actions)

@@ -1,8 +1,7 @@
 """Genetic programming for behavior trees: the paper's GP, the racing search, and their parts."""
 
 from evobt.gp.config import PRESETS, LearnConfig, make_config
-from evobt.gp.loop import Evolution
-from evobt.gp.operators import Operators
+from evobt.gp.paper import Evolution, Operators
 from evobt.gp.racing import RacingSearch
 from evobt.gp.search import Conclusion, GenerationRecord, Search, SearchState
 from evobt.gp.searches import make_search

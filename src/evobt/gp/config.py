@@ -1,18 +1,13 @@
 """The configuration of a learning run: task, GP parameters, budget, seed.
 
-Defaults are the paper's Table I. Presets: ``racing`` (evobt's search), ``plan-racing``
-(the racing search starting from the planner's tree, for tasks that declare
-preconditions and effects), ``plan-racing-polish`` (``plan-racing`` whose chosen tree
-is polished by a local search, :mod:`evobt.gp.polish`), ``plan-racing-polish-branches``
-(the same, its polishing also trying guarded branches, with a quick first screen, on at
-most 0.6 times the episodes the evolution spent),
-``plan-alternatives-racing-polish-branches`` (the default: the same, from a plan that
-tries uncertain actions in turn, :func:`evobt.plan.make_plan`, on 5 million episodes
-instead of 7 so that its larger scenario 2 trees fit in two minutes), ``paper`` (the
-paper's GP) and ``authors-code`` (the variant of the authors' main script: 4 offspring
-per mutation parent; mutation 50 % add, 20 % delete, 30 % change). A configuration is
-plain data: it is written to ``config.toml`` in the run folder and can be read back with
-``--config``.
+Defaults are the paper's Table I; presets (:mod:`evobt.gp.presets`) start from other
+values. A configuration is plain data: it is written to ``config.toml`` in the run
+folder, with the evobt ``version`` that wrote it, and can be read back with ``--config``.
+A configuration that names its ``version`` is complete: keys it does not hold take the
+values of :class:`LearnConfig`, which are what evobt did before those keys existed, and
+its preset is not applied again. So a run folder repeats its run whatever a later
+version's presets say; a configuration without ``version`` (written by hand, or by
+evobt 0.1.0, whose presets never change) starts from its preset.
 """
 
 from __future__ import annotations
@@ -29,29 +24,15 @@ from evobt.errors import EvobtError
 from evobt.genome.forms import tree_to_text
 from evobt.genome.tokens import Tree
 from evobt.gp.initial import initial_tree_texts, planned_tree
+from evobt.gp.presets import DEFAULT_PRESET, OFFERED_PRESETS, PRESETS
 from evobt.rng import MAX_SEED
 from evobt.tasks.base import Task, noise_free
 from evobt.tasks.pickplace.task import PickPlaceTask
 from evobt.tasks.registry import load_task
+from evobt.version import __version__
 
-PRESETS: dict[str, dict[str, Any]] = {
-    "racing": {
-        "search": "racing", "generations": 8000, "episode_budget": 7_000_000, "migrate_every": 0,
-        "race_start": 5, "race_step": 5, "race_max": 200, "restart_after": 150,
-    },
-    "paper": {"search": "paper-gp"},
-    "authors-code": {"search": "paper-gp", "mutation_offspring": 4, "p_add": 0.5, "p_delete": 0.2, "p_change": 0.3},
-}
-PRESETS["plan-racing"] = {**PRESETS["racing"], "start_from_plan": True}
-PRESETS["plan-racing-polish"] = {**PRESETS["plan-racing"], "polish_edits": 20, "simplify": False}
-PRESETS["plan-racing-polish-branches"] = {
-    **PRESETS["plan-racing-polish"], "polish_branches": True, "polish_quick_screen": 100, "polish_share": 0.6,
-}
-PRESETS["plan-alternatives-racing-polish-branches"] = {
-    **PRESETS["plan-racing-polish-branches"], "plan_alternatives": True, "episode_budget": 5_000_000,
-}
-DEFAULT_PRESET = "plan-alternatives-racing-polish-branches"
 SEARCH_NAMES = ("racing", "paper-gp")
+
 
 
 @dataclass(frozen=True)
@@ -84,7 +65,7 @@ class LearnConfig:
     target_fitness: float = math.inf
     preset: str = "paper"
     search: str = "paper-gp"
-    # the racing search (evobt.gp.racing); the paper's GP ignores these
+    # the racing search (evobt.gp.racing.search); the paper's GP ignores these
     islands: int = 4
     grafts: int = 6
     race_start: int = 10
@@ -96,7 +77,7 @@ class LearnConfig:
     select_episodes: int = 2000
     confirm_episodes: int = 2000
     simplify: bool = True
-    # the final local search (evobt.gp.polish): at most polish_edits edits (0: none), each
+    # the final local search (evobt.gp.racing.polish): at most polish_edits edits (0: none), each
     # neighbour screened on polish_screen episodes, the polish_shortlist best checked on
     # polish_check episodes; it spends at most polish_share of the episodes the evolution spent
     polish_edits: int = 0
@@ -105,7 +86,7 @@ class LearnConfig:
     polish_check: int = 20000
     polish_shortlist: int = 5
     # when no single edit passes, polishing tries a guarded action (a condition and an action
-    # in a new branch) at every place, in one more round (evobt.gp.polish)
+    # in a new branch) at every place, in one more round (evobt.gp.racing.polish)
     polish_branches: bool = False
     # under faults, every neighbour is first screened on polish_quick_screen episodes and only
     # the best quarter on polish_screen (0, or not below polish_screen: all on polish_screen)
@@ -118,8 +99,12 @@ class LearnConfig:
     # the plan (start_from_plan, --init plan) tries in turn the uncertain actions that make a
     # condition true (scenario 2: each table); false, the first of them only
     plan_alternatives: bool = False
+    # the evobt version that wrote this configuration (empty: this version)
+    version: str = ""
 
     def __post_init__(self) -> None:
+        if not self.version:
+            object.__setattr__(self, "version", __version__)
         if not isinstance(self.task, str) or not self.task:
             raise EvobtError("task must be a name such as 'pickplace' or 'package.module:NAME'")
         task = self.load_task()
@@ -173,7 +158,7 @@ class LearnConfig:
         that folders written before the field existed hold (and those folders resume); so
         are ``start_from_plan`` and ``plan_alternatives`` when false, the polishing fields
         when polishing is off, and ``polish_branches`` and ``polish_quick_screen`` when
-        false or 0."""
+        false or 0. ``version`` says which evobt wrote them (see :func:`make_config`)."""
         values = asdict(self)
         trees = values.pop("initial_trees")
         if trees:
@@ -241,7 +226,7 @@ def _check(config: LearnConfig, task: Task) -> None:
     for name in flags:
         if not isinstance(getattr(config, name), bool):
             raise EvobtError(f"{name} must be true or false")
-    for name in ("faults", "pool", "preset", "search"):
+    for name in ("faults", "pool", "preset", "search", "version"):
         if not isinstance(getattr(config, name), str):
             raise EvobtError(f"{name} must be a string")
     if config.faults not in task.fault_levels:
@@ -250,7 +235,7 @@ def _check(config: LearnConfig, task: Task) -> None:
     if config.pool not in task.pools:
         raise EvobtError(f"unknown pool {config.pool!r} of task {task.name}; known pools: {', '.join(task.pools)}")
     if config.preset not in PRESETS:
-        raise EvobtError(f"unknown preset {config.preset!r}; known presets: {', '.join(PRESETS)}")
+        raise EvobtError(f"unknown preset {config.preset!r}; known presets: {', '.join(OFFERED_PRESETS)}")
     if config.search not in SEARCH_NAMES:
         raise EvobtError(f"unknown search {config.search!r}; known searches: {', '.join(SEARCH_NAMES)}")
     _check_racing(config)
@@ -317,16 +302,31 @@ def _suggest(key: str) -> str:
 
 
 def make_config(values: dict[str, Any]) -> LearnConfig:
-    """A configuration from plain values: the preset first, then the values over it."""
+    """A configuration from plain values: the preset first, then the values over it; or,
+    when ``values`` names its ``version`` (a run's ``config.toml``), the values alone."""
     known = {f.name for f in fields(LearnConfig)}
     for key in values:
         if key not in known:
             raise EvobtError(f"unknown configuration key {key!r}{_suggest(key)}")
     preset = values.get("preset", DEFAULT_PRESET)
     if not isinstance(preset, str) or preset not in PRESETS:
-        raise EvobtError(f"unknown preset {preset!r}; known presets: {', '.join(PRESETS)}")
+        raise EvobtError(f"unknown preset {preset!r}; known presets: {', '.join(OFFERED_PRESETS)}")
+    if "version" in values:
+        return LearnConfig(**{**values, "preset": preset})
     merged = {**PRESETS[preset], **values, "preset": preset}
     return LearnConfig(**merged)
+
+
+def same_run(recorded: dict[str, Any], config: LearnConfig) -> bool:
+    """Whether a configuration recorded as plain values (a checkpoint's) is ``config``: the
+    keys either lacks at their base values, whatever version wrote it."""
+    return _normalized(recorded) == _normalized(config.to_dict())
+
+
+def _normalized(values: dict[str, Any]) -> dict[str, Any]:
+    merged = {**{f.name: f.default for f in fields(LearnConfig)}, "initial_trees": [], **values}
+    merged.pop("version")
+    return merged
 
 
 def load_config_file(path: Path) -> dict[str, Any]:

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from evobt.gp.cache import BatchScorer
 from evobt.gp.config import LearnConfig
-from evobt.gp.loop import Evolution
-from evobt.gp.racing import RacingSearch
+from evobt.gp.paper.loop import Evolution
+from evobt.gp.racing.search import RacingSearch
 from evobt.gp.search import Search
 
 SEARCHES = {Evolution.name: Evolution, RacingSearch.name: RacingSearch}

@@ -29,12 +29,11 @@ from pathlib import Path
 
 import tomli_w
 
-from evobt import __version__
 from evobt.errors import EvobtError
 from evobt.evaluate.scoring import make_task_scorer
 from evobt.genome.tokens import FALLBACK, SEQUENCE, UP
 from evobt.gp.cache import FitnessCache
-from evobt.gp.config import LearnConfig, load_config_file, make_config
+from evobt.gp.config import LearnConfig, load_config_file, make_config, same_run
 from evobt.gp.search import Conclusion, GenerationRecord, SearchState, stop_reason
 from evobt.gp.searches import make_search
 from evobt.learn import checkpoint
@@ -43,6 +42,7 @@ from evobt.learn.lock import folder_lock
 from evobt.learn.outputs import CurvePoint, write_best, write_curve, write_final, write_tree_picture
 from evobt.learn.progress import Progress
 from evobt.rng import RandomStream, mix64
+from evobt.version import __version__
 
 LOG_HEADER = "generation,episodes,best_fitness,mean_fitness,best_length,wall_s\n"
 HISTORY_HEADER = "generation\tepisodes\ttree\n"
@@ -163,7 +163,7 @@ class LearningSession:
 
     def resume(self) -> SearchState:
         snapshot, used = checkpoint.read_snapshot(self.folder.checkpoints)
-        if snapshot.config != self.config.to_dict():
+        if not same_run(snapshot.config, self.config):
             raise EvobtError(f"{self.folder.path}: config.toml does not match the checkpoint")
         log_data = _checkpointed_prefix(self.folder.log, snapshot.log_bytes)
         self.tokens = snapshot.tokens

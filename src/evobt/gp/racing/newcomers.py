@@ -1,12 +1,12 @@
 """The racing search's newcomers: graft offspring and random trees, never a genome scored before.
 
-Both are loops of retries around one random operator (:func:`evobt.gp.grafting.graft`,
-:meth:`evobt.gp.operators.Operators.random_tree`) that refuse the genomes a search
+Both are loops of retries around one random operator (:func:`evobt.gp.racing.grafting.graft`,
+:meth:`evobt.gp.paper.operators.Operators.random_tree`) that refuse the genomes a search
 already holds or has scored; in a converged run most draws are refused, so the loops
 are hot. :class:`PythonNewcomers` is the readable definition; the compiled newcomers
 (:mod:`evobt.fast.variation`, where built) give the same trees and leave the random
 stream in the same state, and :func:`make_newcomers` prefers them, with the same switch
-as :func:`evobt.gp.variation.make_variation`.
+as :func:`evobt.gp.paper.variation.make_variation`.
 """
 
 from __future__ import annotations
@@ -17,9 +17,9 @@ from typing import Protocol
 from evobt.genome.tokens import Tree
 from evobt.gp.compiled import compiled_module
 from evobt.gp.config import LearnConfig
-from evobt.gp.grafting import graft
-from evobt.gp.selection import tournament
-from evobt.gp.variation import MAX_ATTEMPTS, make_operators
+from evobt.gp.paper.selection import tournament
+from evobt.gp.paper.variation import MAX_ATTEMPTS, make_operators
+from evobt.gp.racing.grafting import graft
 from evobt.rng import RandomStream
 
 

@@ -14,7 +14,7 @@ Why each part:
   selection on each); every ``migrate_every`` generations each island sends its best
   tree to the next one. Separate populations keep different partial solutions alive.
 - *Grafts.* Besides the paper's offspring, each island makes ``grafts`` offspring that
-  gain a small random subtree in one step (:mod:`evobt.gp.grafting`): branches that the
+  gain a small random subtree in one step (:mod:`evobt.gp.racing.grafting`): branches that the
   paper's one-node mutations only reach through steps that do not pay.
 - *Restarts.* An island whose best settled tree (one that has run a quarter of its race,
   ``race_max / 4`` episodes) has not improved by 1 % for ``restart_after`` generations,
@@ -24,18 +24,10 @@ Why each part:
   keeps evolving while the others look elsewhere.
 - *A hall of fame* keeps the best distinct settled trees of the whole run, restarted
   islands included.
-- *Final selection.* The hall and the best of each island are scored on
-  ``select_episodes`` episodes that learning never used, all on the same episodes, and
-  the best mean wins.
-- *Polishing* (``polish_edits`` above 0). A local search from the chosen tree, one edit
-  at a time (:mod:`evobt.gp.polish`): every tree one edit away is screened on common
-  episodes of its own, and the best few checked on further episodes of their own; with
-  ``polish_branches``, a guarded action added at once when no single edit passes.
-- *Simplification.* Nodes whose removal does not lower the mean on those episodes are
-  removed, one at a time (a node that never changes the outcome costs length only).
-- *Confirmation.* The chosen tree is scored on ``confirm_episodes`` further unseen
-  episodes; that mean, with its 95 % interval and the success rate, is what the run
-  reports, so fresh episodes confirm it.
+- *The final choice* (:mod:`evobt.gp.racing.final_choice`): the hall and the best of
+  each island are scored on episodes that learning never used; the winner may be
+  polished (:mod:`evobt.gp.racing.polish`) or simplified, then confirmed on further
+  unseen episodes, and that estimate is what the run reports.
 
 Where actions never fail (``deterministic``), one episode per tree is enough and races
 are off. Like the paper's GP this module knows trees and numbers, never robots.
@@ -46,76 +38,22 @@ from __future__ import annotations
 import math
 import statistics
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 from evobt.genome.tokens import UP, Tree, tree_length
 from evobt.gp.cache import BatchScorer, FitnessCache
 from evobt.gp.config import LearnConfig
-from evobt.gp.newcomers import make_newcomers
-from evobt.gp.polish import polish
+from evobt.gp.paper.selection import elites
+from evobt.gp.paper.variation import make_operators, make_tournament, make_variation
+from evobt.gp.racing.final_choice import FinalChoice
+from evobt.gp.racing.islands import Archipelago, Island, gains
+from evobt.gp.racing.newcomers import make_newcomers
 from evobt.gp.search import Clock, Conclusion, GenerationRecord, SearchState, reached_end
-from evobt.gp.selection import elites
-from evobt.gp.simplify import removals
-from evobt.gp.variation import make_operators, make_tournament, make_variation
 from evobt.rng import RandomStream, mix64
-from evobt.stats import mean_and_margin, wilson_interval
 
 RACING_STREAM_SALT = 0x7AC1_0C5E
-SELECT_BASE = 1 << 40
-"""Episode indices of the final selection and simplification: never used in learning."""
-CONFIRM_BASE = 1 << 41
-"""Episode indices of the confirmation: used nowhere else."""
-POLISH_BASE = 3 << 40
-"""Episode indices of the polishing's screening: used nowhere else."""
-POLISH_CHECK_BASE = 1 << 42
-"""Episode indices of the polishing's checks: used nowhere else."""
 ISLAND_TOP = 3
 """How many of each island's best trees join the hall of fame's candidates."""
-IMPROVEMENT = 0.01
-"""The relative gain of an island's best settled tree that counts as progress (not noise)."""
-
-
-@dataclass
-class Island:
-    """One population with its selection scores (:meth:`RacingSearch._scores`), its best
-    settled mean so far (``-inf`` before any tree settles), and when that last improved."""
-
-    trees: list[Tree]
-    fitness: list[float]
-    best: float
-    improved: int
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "trees": [list(tree) for tree in self.trees],
-            "fitness": self.fitness,
-            "best": None if self.best == -math.inf else self.best,
-            "improved": self.improved,
-        }
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> Island:
-        return cls(
-            [tuple(tree) for tree in data["trees"]],
-            [float(value) for value in data["fitness"]],
-            -math.inf if data["best"] is None else float(data["best"]),
-            int(data["improved"]),
-        )
-
-
-@dataclass
-class Archipelago:
-    """The racing search's own state: its islands, the hall of fame, restarts so far."""
-
-    islands: list[Island]
-    hall: list[Tree]
-    restarts: int
-
-
-def _gains(value: float, best: float) -> bool:
-    """Whether ``value`` beats ``best`` by the relative margin that counts as progress."""
-    return value > best + IMPROVEMENT * abs(best) if best != -math.inf else value > best
 
 
 class RacingSearch:
@@ -139,6 +77,7 @@ class RacingSearch:
         self.newcomers = make_newcomers(config, conditions, actions)
         self.tournament = make_tournament()
         self.operators = make_operators(config, conditions, actions, RandomStream(0))
+        self.final_choice = FinalChoice(config, scorer, self.operators.checker, conditions, actions, noisy)
 
     # ----- generations -----
 
@@ -196,13 +135,13 @@ class RacingSearch:
         leader = max(range(len(world.islands)), key=lambda index: world.islands[index].best)
         for index, island in enumerate(world.islands):
             settled = self._settled_best(island, cache)
-            if _gains(settled, island.best):
+            if gains(settled, island.best):
                 island.best, island.improved = settled, generation
             elif (
                 config.restart_after
                 and index != leader
                 and generation - island.improved >= config.restart_after
-                and not _gains(max(island.fitness), island.best)  # no newcomer still running its race
+                and not gains(max(island.fitness), island.best)  # no newcomer still running its race
             ):
                 self._restart(island, rng, cache, generation)
                 world.restarts += 1
@@ -325,92 +264,9 @@ class RacingSearch:
                     chosen.append(island.trees[index])
         return chosen
 
-    def _score_on(self, trees: list[Tree], base: int, count: int) -> list[tuple[list[float], list[bool]]]:
-        """Each tree on the same ``count`` episodes from index ``base``."""
-        episodes = [base + k for k in range(count)]
-        fitness, completed = self.scorer([tree for tree in trees for _ in range(count)], episodes * len(trees))
-        return [
-            (list(fitness[k : k + count]), list(completed[k : k + count])) for k in range(0, len(trees) * count, count)
-        ]
-
     def conclude(self, state: SearchState, report: Callable[[str], None] | None = None) -> Conclusion:
-        config = self.config
-        count = config.select_episodes
-        candidates = self.candidates(state)
-        tell = report or (lambda text: None)
-        tell(f"selecting: {len(candidates)} candidates on {count} unseen episodes")
-        scored = self._score_on(candidates, SELECT_BASE, count)
-        means = [math.fsum(values) / count for values, _ in scored]
-        spent = len(candidates) * count
-        (winner,) = elites(means, 1)
-        tree, mean = candidates[winner], means[winner]
-        selected_length = tree_length(tree)
-        edits = 0
-        if config.polish_edits:
-            tell(f"polishing the chosen tree ({tree_length(tree)} nodes)")
-            polished = polish(
-                tree,
-                lambda trees, base, number: [values for values, _ in self._score_on(trees, base, number)],
-                self.operators.checker,
-                self.conditions + self.actions,
-                screen_base=POLISH_BASE,
-                screen_count=config.polish_screen if self.step_count else 1,
-                check_base=POLISH_CHECK_BASE,
-                check_count=config.polish_check,
-                shortlist=config.polish_shortlist,
-                rounds=config.polish_edits,
-                budget=int(config.polish_share * state.cache.episodes),
-                noisy=bool(self.step_count),
-                branches=(self.conditions, self.actions) if config.polish_branches else None,
-                quick_count=config.polish_quick_screen,
-                tell=tell,
-            )
-            spent += polished.episodes
-            if polished.edits:
-                tree, edits = polished.tree, polished.edits
-                [(values, _)] = self._score_on([tree], SELECT_BASE, count)
-                mean = math.fsum(values) / count
-                spent += count
-        polished_fitness = mean
-        if config.simplify:
-            checker = self.operators.checker
-            tell(f"simplifying the chosen tree ({tree_length(tree)} nodes)")
-            while True:
-                shorter = [option for option in removals(tree) if checker.is_valid(option)]
-                if not shorter:
-                    break
-                option_means = [
-                    math.fsum(values) / count for values, _ in self._score_on(shorter, SELECT_BASE, count)
-                ]
-                spent += len(shorter) * count
-                (best,) = elites(option_means, 1)
-                if option_means[best] < mean:
-                    break
-                tree, mean = shorter[best], option_means[best]
-        confirm = config.confirm_episodes
-        tell(f"confirming the chosen tree ({tree_length(tree)} nodes) on {confirm} further unseen episodes")
-        [(values, completed)] = self._score_on([tree], CONFIRM_BASE, confirm)
-        spent += confirm
-        fitness, half = mean_and_margin(values)
-        successes = sum(completed)
-        return Conclusion(
-            tree,
-            fitness,
-            confirm,
-            interval=(fitness - half, fitness + half),
-            success_rate=successes / confirm,
-            success_interval=wilson_interval(successes, confirm),
-            extra_episodes=spent,
-            stages={
-                "candidates": len(candidates),
-                "selection_episodes": count,
-                "selected_fitness": means[winner],
-                "selected_length": selected_length,
-                **({"polish_edits": edits, "polished_fitness": polished_fitness} if config.polish_edits else {}),
-                "simplified_fitness": mean,
-                "length": tree_length(tree),
-            },
-        )
+        """The final choice (:mod:`evobt.gp.racing.final_choice`) among :meth:`candidates`."""
+        return self.final_choice.conclude(self.candidates(state), state.cache.episodes, report)
 
     def describe(self, state: SearchState) -> str:
         world: Archipelago = state.extra

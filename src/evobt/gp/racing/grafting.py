@@ -17,7 +17,7 @@ the paper's offspring (``grafts`` per island and generation).
 from __future__ import annotations
 
 from evobt.genome.tokens import CONTROL_TOKENS, FALLBACK, SEQUENCE, UP, Tree
-from evobt.gp.operators import Operators
+from evobt.gp.paper.operators import Operators
 
 MAX_GRAFT = 4
 

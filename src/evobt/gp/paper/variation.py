@@ -26,8 +26,8 @@ from typing import Protocol
 from evobt.genome.tokens import Tree
 from evobt.gp.compiled import compiled_module
 from evobt.gp.config import LearnConfig
-from evobt.gp.operators import ADD, CHANGE, DELETE, Operators
-from evobt.gp.selection import tournament
+from evobt.gp.paper.operators import ADD, CHANGE, DELETE, Operators
+from evobt.gp.paper.selection import tournament
 from evobt.rng import RandomStream
 
 MAX_ATTEMPTS = 100
@@ -152,7 +152,7 @@ def make_variation(
 
 
 def make_tournament(compiled: bool | None = None) -> Tournament:
-    """:func:`~evobt.gp.selection.tournament`, compiled where built (same winners, same draws).
+    """:func:`~evobt.gp.paper.selection.tournament`, compiled where built (same winners, same draws).
 
     The choice follows the same rules as :func:`make_variation`.
     """

@@ -1,7 +1,7 @@
 """The generation loop of the paper's GP (section III-A, Table I).
 
 Each generation: the population's fitness is refreshed (stochastic re-evaluation), the
-offspring are made (:mod:`evobt.gp.variation`), all new evaluations are scored in one
+offspring are made (:mod:`evobt.gp.paper.variation`), all new evaluations are scored in one
 batch, then the elites and a tournament over parents and offspring make the next
 population. The loop knows trees and numbers only, never what a robot is.
 """
@@ -16,9 +16,9 @@ from typing import Any
 from evobt.genome.tokens import Tree, tree_length
 from evobt.gp.cache import BatchScorer, FitnessCache
 from evobt.gp.config import LearnConfig
+from evobt.gp.paper.selection import elites
+from evobt.gp.paper.variation import MAX_ATTEMPTS, make_operators, make_tournament, make_variation
 from evobt.gp.search import Clock, Conclusion, GenerationRecord, SearchState, reached_end
-from evobt.gp.selection import elites
-from evobt.gp.variation import MAX_ATTEMPTS, make_operators, make_tournament, make_variation
 from evobt.rng import RandomStream, mix64
 
 GP_STREAM_SALT = 0x6E0_6E0

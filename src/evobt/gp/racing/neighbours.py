@@ -1,11 +1,11 @@
-"""The trees one edit away from a tree, for the final local search (:mod:`evobt.gp.polish`).
+"""The trees one edit away from a tree, for the final local search (:mod:`evobt.gp.racing.polish`).
 
 The GP reaches a good tree by random steps; the last point or two of fitness often sits
 one edit away (a node that should stand elsewhere, one leaf too many or the wrong one),
 and a random step rarely hits that edit. Listing every such edit lets them all be tried
 on the same episodes. The edits:
 
-- *remove* a node (:func:`evobt.gp.simplify.removals`);
+- *remove* a node (:func:`evobt.gp.racing.simplify.removals`);
 - *replace* a leaf with another leaf of the pool;
 - *insert* a leaf of the pool among the children of a control node, at any place;
 - *move* a subtree (a leaf or a whole branch) to any other place among any node's children;
@@ -25,7 +25,7 @@ from itertools import pairwise
 
 from evobt.genome.spans import child_starts, subtree_end
 from evobt.genome.tokens import FALLBACK, SEQUENCE, UP, Tree, is_control
-from evobt.gp.simplify import removals
+from evobt.gp.racing.simplify import removals
 
 
 def _control_slots(tree: Tree) -> list[tuple[int, list[int]]]:

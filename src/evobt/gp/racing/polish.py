@@ -28,7 +28,7 @@ if it passes, taken without the round's full screening.
 
 When no neighbour passes and ``branches`` (the pool's conditions and actions) is given,
 one more round, run the same way, tries the guarded branches
-(:func:`evobt.gp.neighbours.guarded_branches`): a condition and an action added at once,
+(:func:`evobt.gp.racing.neighbours.guarded_branches`): a condition and an action added at once,
 the smallest step that makes a tree handle one more case, and one the single edits
 cannot take (the half-built branch scores worse). The next round goes back to single
 edits.
@@ -47,8 +47,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from evobt.genome.tokens import Tree
-from evobt.gp.neighbours import guarded_branches, neighbours
-from evobt.gp.simplify import removals
+from evobt.gp.racing.neighbours import guarded_branches, neighbours
+from evobt.gp.racing.simplify import removals
 from evobt.gp.structure import StructureChecker
 from evobt.stats import mean_and_margin
 

@@ -1,0 +1,163 @@
+"""The racing search's final choice: which tree a run reports, and on what evidence.
+
+Picking the best of many noisy estimates favours luck, so the tree a run reports is
+chosen and measured on episodes that learning never used:
+
+1. *Selection*: the candidates (the hall of fame and the best of each island) on
+   ``select_episodes`` common unseen episodes; the best mean wins.
+2. *Polishing* (``polish_edits`` above 0): a local search from the winner, one edit at a
+   time (:mod:`evobt.gp.racing.polish`).
+3. *Simplification* (``simplify``): removals that do not lower the mean on the selection
+   episodes, one at a time.
+4. *Confirmation*: the chosen tree on ``confirm_episodes`` further unseen episodes; that
+   mean, its 95 % interval and the success rate are the run's result.
+
+Each stage scores on its own range of episode indices, so no stage reuses another's luck.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+from evobt.genome.tokens import Tree, tree_length
+from evobt.gp.cache import BatchScorer
+from evobt.gp.config import LearnConfig
+from evobt.gp.paper.selection import elites
+from evobt.gp.racing.polish import polish
+from evobt.gp.racing.simplify import removals
+from evobt.gp.search import Conclusion
+from evobt.gp.structure import StructureChecker
+from evobt.stats import mean_and_margin, wilson_interval
+
+SELECT_BASE = 1 << 40
+"""Episode indices of the final selection and simplification: never used in learning."""
+CONFIRM_BASE = 1 << 41
+"""Episode indices of the confirmation: used nowhere else."""
+POLISH_BASE = 3 << 40
+"""Episode indices of the polishing's screening: used nowhere else."""
+POLISH_CHECK_BASE = 1 << 42
+"""Episode indices of the polishing's checks: used nowhere else."""
+
+
+class FinalChoice:
+    """Selection, polishing, simplification and confirmation for one configuration and scorer."""
+
+    def __init__(
+        self,
+        config: LearnConfig,
+        scorer: BatchScorer,
+        checker: StructureChecker,
+        conditions: tuple[str, ...],
+        actions: tuple[str, ...],
+        noisy: bool,
+    ) -> None:
+        self.config = config
+        self.scorer = scorer
+        self.checker = checker
+        self.conditions = conditions
+        self.actions = actions
+        self.noisy = noisy
+
+    def score_on(self, trees: Sequence[Tree], base: int, count: int) -> list[tuple[list[float], list[bool]]]:
+        """Each tree on the same ``count`` episodes from index ``base``."""
+        episodes = [base + k for k in range(count)]
+        fitness, completed = self.scorer([tree for tree in trees for _ in range(count)], episodes * len(trees))
+        return [
+            (list(fitness[k : k + count]), list(completed[k : k + count])) for k in range(0, len(trees) * count, count)
+        ]
+
+    def _means(self, trees: Sequence[Tree], base: int, count: int) -> list[float]:
+        return [math.fsum(values) / count for values, _ in self.score_on(trees, base, count)]
+
+    def conclude(
+        self, candidates: list[Tree], evolution_episodes: int, report: Callable[[str], None] | None = None
+    ) -> Conclusion:
+        """The reported tree among ``candidates``; polishing may spend a share of
+        ``evolution_episodes`` (the episodes the evolution spent)."""
+        config = self.config
+        count = config.select_episodes
+        tell = report or (lambda text: None)
+        tell(f"selecting: {len(candidates)} candidates on {count} unseen episodes")
+        means = self._means(candidates, SELECT_BASE, count)
+        spent = len(candidates) * count
+        (winner,) = elites(means, 1)
+        tree, mean = candidates[winner], means[winner]
+        selected_length = tree_length(tree)
+        edits = 0
+        if config.polish_edits:
+            tree, mean, edits, polish_spent = self._polish(tree, mean, evolution_episodes, tell)
+            spent += polish_spent
+        polished_fitness = mean
+        if config.simplify:
+            tree, mean, simplify_spent = self._simplify(tree, mean, tell)
+            spent += simplify_spent
+        confirm = config.confirm_episodes
+        tell(f"confirming the chosen tree ({tree_length(tree)} nodes) on {confirm} further unseen episodes")
+        [(values, completed)] = self.score_on([tree], CONFIRM_BASE, confirm)
+        spent += confirm
+        fitness, half = mean_and_margin(values)
+        successes = sum(completed)
+        return Conclusion(
+            tree,
+            fitness,
+            confirm,
+            interval=(fitness - half, fitness + half),
+            success_rate=successes / confirm,
+            success_interval=wilson_interval(successes, confirm),
+            extra_episodes=spent,
+            stages={
+                "candidates": len(candidates),
+                "selection_episodes": count,
+                "selected_fitness": means[winner],
+                "selected_length": selected_length,
+                **({"polish_edits": edits, "polished_fitness": polished_fitness} if config.polish_edits else {}),
+                "simplified_fitness": mean,
+                "length": tree_length(tree),
+            },
+        )
+
+    def _polish(
+        self, tree: Tree, mean: float, evolution_episodes: int, tell: Callable[[str], None]
+    ) -> tuple[Tree, float, int, int]:
+        """The polished tree, its mean on the selection episodes, its edits and the episodes spent."""
+        config = self.config
+        tell(f"polishing the chosen tree ({tree_length(tree)} nodes)")
+        polished = polish(
+            tree,
+            lambda trees, base, number: [values for values, _ in self.score_on(trees, base, number)],
+            self.checker,
+            self.conditions + self.actions,
+            screen_base=POLISH_BASE,
+            screen_count=config.polish_screen if self.noisy else 1,
+            check_base=POLISH_CHECK_BASE,
+            check_count=config.polish_check,
+            shortlist=config.polish_shortlist,
+            rounds=config.polish_edits,
+            budget=int(config.polish_share * evolution_episodes),
+            noisy=self.noisy,
+            branches=(self.conditions, self.actions) if config.polish_branches else None,
+            quick_count=config.polish_quick_screen,
+            tell=tell,
+        )
+        if not polished.edits:
+            return tree, mean, 0, polished.episodes
+        count = config.select_episodes
+        [mean] = self._means([polished.tree], SELECT_BASE, count)
+        return polished.tree, mean, polished.edits, polished.episodes + count
+
+    def _simplify(self, tree: Tree, mean: float, tell: Callable[[str], None]) -> tuple[Tree, float, int]:
+        """Removals that keep the mean on the selection episodes, one at a time."""
+        count = self.config.select_episodes
+        spent = 0
+        tell(f"simplifying the chosen tree ({tree_length(tree)} nodes)")
+        while True:
+            shorter = [option for option in removals(tree) if self.checker.is_valid(option)]
+            if not shorter:
+                return tree, mean, spent
+            option_means = self._means(shorter, SELECT_BASE, count)
+            spent += len(shorter) * count
+            (best,) = elites(option_means, 1)
+            if option_means[best] < mean:
+                return tree, mean, spent
+            tree, mean = shorter[best], option_means[best]
