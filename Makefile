@@ -25,7 +25,7 @@ lint: install
 	$(BIN)/ruff check src tests
 
 test: install lint
-	$(BIN)/python -m pytest -q -n auto
+	$(BIN)/python -m pytest -q -n auto --dist loadgroup
 
 bench: install
 	$(BIN)/evobt bench

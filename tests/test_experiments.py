@@ -51,12 +51,14 @@ def test_two_jobs_give_the_same_results(one_job: Path, tmp_path: Path) -> None:
     assert results(tmp_path / "jobs2") == results(one_job)
 
 
+@pytest.mark.xdist_group("ray")  # `ray stop` ends every Ray process of this machine
 def test_ray_gives_the_same_results(one_job: Path, tmp_path: Path) -> None:
     pytest.importorskip("ray")
     run_experiment(experiment("safety"), tmp_path / "ray", jobs=2, executor="ray", **TINY)
     assert results(tmp_path / "ray") == results(one_job)
 
 
+@pytest.mark.xdist_group("ray")
 def test_ray_runs_on_a_started_cluster_and_privately_beside_it(one_job: Path, tmp_path: Path) -> None:
     """With ``ray start`` running, --ray-address reaches it, and no address still means a private instance."""
     pytest.importorskip("ray")

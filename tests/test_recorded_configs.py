@@ -15,9 +15,8 @@ import tomllib
 from pathlib import Path
 
 import pytest
-import tomli_w
 
-from evobt.gp.config import load_config_file, make_config
+from evobt.gp.config import load_config_file, make_config, same_run
 from evobt.version import __version__
 from support import run_cli
 
@@ -28,9 +27,13 @@ RECORDED = json.loads((Path(__file__).parent / "data" / "pinned" / "racing-runs.
 def test_a_recorded_config_loads_to_the_configuration_it_records(name: str, tmp_path: Path) -> None:
     path = tmp_path / "config.toml"
     path.write_text(RECORDED["configs"][name])
-    values = make_config(load_config_file(path)).to_dict()
-    assert values.pop("version") == __version__
-    assert tomli_w.dumps(values) == RECORDED["configs"][name]
+    config = make_config(load_config_file(path))
+    values = config.to_dict()
+    recorded = tomllib.loads(RECORDED["configs"][name])
+    assert {key: values[key] for key in recorded} == recorded
+    added = {key: value for key, value in values.items() if key not in recorded}
+    assert added == {"version": __version__, "workers": 0, "executor": "local", "ray_address": ""}
+    assert same_run(recorded, config)
 
 
 @pytest.mark.parametrize("name", sorted(RECORDED["runs"]))
@@ -42,7 +45,9 @@ def test_a_recorded_run_repeats_from_its_config_toml(name: str, tmp_path: Path) 
     code, err = run_cli("learn", "--config", str(config_file), "--out", str(folder), "--quiet")
     assert code == 0, err
     written = tomllib.loads((folder / "config.toml").read_text())
-    assert written.pop("version") == __version__
+    assert {key: written.pop(key) for key in ("version", "workers", "executor", "ray_address")} == {
+        "version": __version__, "workers": 0, "executor": "local", "ray_address": "",
+    }
     assert written == tomllib.loads(recorded["config_toml"])
     with open(folder / "log.csv", newline="") as handle:
         assert [row[:-1] for row in csv.reader(handle)] == recorded["log"]

@@ -7,7 +7,14 @@ import sys
 from pathlib import Path
 
 from evobt.cli.init_sources import initial_trees
-from evobt.cli.options import non_negative_number, preset_name, whole_number
+from evobt.cli.options import (
+    add_worker_options,
+    duration,
+    non_negative_number,
+    preset_name,
+    whole_number,
+    worker_values,
+)
 from evobt.errors import EvobtError
 from evobt.gp.config import load_config_file, make_config, with_overrides
 from evobt.gp.presets import OFFERED_PRESETS
@@ -36,6 +43,12 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--target-fitness", type=float, metavar="X", help="stop at the first generation whose best fitness reaches X"
     )
+    parser.add_argument(
+        "--time-limit", type=duration, metavar="DURATION",
+        help="stop evolving after this wall time (90s, 15m, 2h); the final choice still runs, polishing starts no "
+        "round after it. The run then depends on the machine's speed",
+    )
+    add_worker_options(parser, "the run's episodes")
     parser.add_argument(
         "--preset",
         type=preset_name,
@@ -67,15 +80,23 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     given = {name: getattr(args, name) for name in CONFIG_FLAGS if getattr(args, name) is not None}
+    if args.time_limit is not None:
+        given["time_limit_s"] = args.time_limit
+    execution = worker_values(args)
     if args.resume is not None:
         if given or args.config or args.out or args.init:
-            raise EvobtError("--resume continues a run as configured; give no other run options")
+            raise EvobtError(
+                "--resume continues a run as configured; give no other run options (--workers, --executor and "
+                "--ray-address may change)"
+            )
         result = resume(
-            args.resume, engine=args.engine, quiet=args.quiet, checkpoint_generations=args.checkpoint_every
+            args.resume, engine=args.engine, quiet=args.quiet, checkpoint_generations=args.checkpoint_every,
+            execution=execution,
         )
     else:
         values = load_config_file(args.config) if args.config else {}
         values.update(given)
+        values.update(execution)
         if args.init:
             values.pop("initial_trees", None)  # --init replaces the trees of --config
         config = make_config(values)

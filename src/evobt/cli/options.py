@@ -35,6 +35,51 @@ def preset_name(text: str) -> str:
     return text
 
 
+_UNITS = {"s": 1.0, "m": 60.0, "h": 3600.0, "d": 86400.0}
+
+
+def duration(text: str) -> float:
+    """Seconds from ``90``, ``90s``, ``15m``, ``2h`` or ``1h30m``."""
+    rest, total = text.strip().lower(), 0.0
+    try:
+        if rest and rest[-1].isdigit():
+            total, rest = float(rest), ""
+        while rest:
+            number = len(rest) - len(rest.lstrip("0123456789."))
+            if not number or rest[number] not in _UNITS:
+                raise ValueError
+            total += float(rest[:number]) * _UNITS[rest[number]]
+            rest = rest[number + 1 :]
+    except (ValueError, IndexError):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a duration such as 90s, 15m, 2h or 1h30m") from None
+    if not math.isfinite(total) or total <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive duration")
+    return total
+
+
+def add_worker_options(parser: argparse.ArgumentParser, what: str) -> None:
+    """--workers, --executor and --ray-address: where a run's episodes are scored."""
+    parser.add_argument(
+        "--workers", type=whole_number(0, 4096), metavar="N",
+        help=f"processes that score {what} (default 0: one per core; 1: this process only)",
+    )
+    parser.add_argument("--executor", choices=("local", "ray"), help="local processes (default) or Ray tasks")
+    parser.add_argument("--ray-address", metavar="ADDR", help="join this Ray cluster (default: a private instance)")
+
+
+def worker_values(args: argparse.Namespace) -> dict[str, object]:
+    """The configuration values of the worker options given."""
+    values: dict[str, object] = {}
+    if args.workers is not None:
+        values["workers"] = args.workers
+    if args.executor is not None:
+        values["executor"] = args.executor
+    if args.ray_address is not None:
+        values["ray_address"] = args.ray_address
+        values.setdefault("executor", "ray")
+    return values
+
+
 def non_negative_number(text: str) -> float:
     try:
         value = float(text)

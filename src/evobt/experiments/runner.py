@@ -24,9 +24,10 @@ from pathlib import Path
 from typing import Any
 
 from evobt.errors import EvobtError
+from evobt.evaluate.ray_pool import check_reachable
 from evobt.experiments.comparison_report import write_comparison_report
 from evobt.experiments.definitions import Experiment, run_seed
-from evobt.experiments.executors import check_reachable, run_local, run_ray
+from evobt.experiments.executors import run_local, run_ray
 from evobt.experiments.report import write_report
 from evobt.experiments.runs import RunOutcome, RunSpec, is_finished
 from evobt.gp.config import make_config

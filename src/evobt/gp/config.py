@@ -32,6 +32,7 @@ from evobt.tasks.registry import load_task
 from evobt.version import __version__
 
 SEARCH_NAMES = ("racing", "paper-gp")
+EXECUTORS = ("local", "ray")
 
 
 
@@ -99,6 +100,15 @@ class LearnConfig:
     # the plan (start_from_plan, --init plan) tries in turn the uncertain actions that make a
     # condition true (scenario 2: each table); false, the first of them only
     plan_alternatives: bool = False
+    # stop evolving once the run has taken this many seconds of wall time (0: no limit); the
+    # final choice still runs. A run with a time limit depends on the machine's speed.
+    time_limit_s: float = 0.0
+    # how the run is carried out, never what it gives (left out when comparing runs):
+    # workers that score its batches (0: one per core, 1: the run's own process only),
+    # "local" processes or "ray" tasks, and the Ray cluster to join (empty: a private instance)
+    workers: int = 0
+    executor: str = "local"
+    ray_address: str = ""
     # the evobt version that wrote this configuration (empty: this version)
     version: str = ""
 
@@ -169,7 +179,7 @@ class LearnConfig:
         if not values["polish_edits"]:
             for name in POLISH_FIELDS:
                 del values[name]
-        for name in ("polish_branches", "polish_quick_screen"):
+        for name in ("polish_branches", "polish_quick_screen", "time_limit_s"):
             if name in values and not values[name]:
                 del values[name]
         return values
@@ -226,7 +236,7 @@ def _check(config: LearnConfig, task: Task) -> None:
     for name in flags:
         if not isinstance(getattr(config, name), bool):
             raise EvobtError(f"{name} must be true or false")
-    for name in ("faults", "pool", "preset", "search", "version"):
+    for name in ("faults", "pool", "preset", "search", "version", "executor", "ray_address"):
         if not isinstance(getattr(config, name), str):
             raise EvobtError(f"{name} must be a string")
     if config.faults not in task.fault_levels:
@@ -239,6 +249,7 @@ def _check(config: LearnConfig, task: Task) -> None:
     if config.search not in SEARCH_NAMES:
         raise EvobtError(f"unknown search {config.search!r}; known searches: {', '.join(SEARCH_NAMES)}")
     _check_racing(config)
+    _check_execution(config)
     if config.delta < 0:
         raise EvobtError(f"delta must not be negative, not {config.delta}")
     if not 0 <= config.seed <= MAX_SEED:
@@ -296,6 +307,17 @@ def _check_racing(config: LearnConfig) -> None:
             raise EvobtError(f"{name} must be from 1 to 10000000, not {getattr(config, name)}")
 
 
+def _check_execution(config: LearnConfig) -> None:
+    if not 0 <= config.workers <= 4096:
+        raise EvobtError(f"workers must be from 0 (one per core) to 4096, not {config.workers}")
+    if config.executor not in EXECUTORS:
+        raise EvobtError(f"unknown executor {config.executor!r}; known: {', '.join(EXECUTORS)}")
+    if config.ray_address and config.executor != "ray":
+        raise EvobtError("ray_address is for the ray executor (executor = \"ray\")")
+    if config.time_limit_s < 0:
+        raise EvobtError(f"time_limit_s must be 0 (no limit) or positive, not {config.time_limit_s}")
+
+
 def _suggest(key: str) -> str:
     near = difflib.get_close_matches(key, [f.name for f in fields(LearnConfig)], n=1)
     return f"; did you mean {near[0]!r}?" if near else ""
@@ -323,9 +345,14 @@ def same_run(recorded: dict[str, Any], config: LearnConfig) -> bool:
     return _normalized(recorded) == _normalized(config.to_dict())
 
 
+EXECUTION_FIELDS = ("workers", "executor", "ray_address")
+"""Fields that say how a run is carried out, not what it gives: a run may resume with others."""
+
+
 def _normalized(values: dict[str, Any]) -> dict[str, Any]:
     merged = {**{f.name: f.default for f in fields(LearnConfig)}, "initial_trees": [], **values}
-    merged.pop("version")
+    for name in ("version", *EXECUTION_FIELDS):
+        merged.pop(name)
     return merged
 
 

@@ -87,9 +87,15 @@ class Search(Protocol):
     def finished(self, state: SearchState) -> bool:
         ...
 
-    def conclude(self, state: SearchState, report: Callable[[str], None] | None = None) -> Conclusion:
+    def conclude(
+        self,
+        state: SearchState,
+        report: Callable[[str], None] | None = None,
+        out_of_time: Callable[[], bool] = lambda: False,
+    ) -> Conclusion:
         """The tree the run reports (may score more episodes; never changes ``state``);
-        ``report`` hears a few words at each stage."""
+        ``report`` hears a few words at each stage; a stage that can be cut short (polishing)
+        starts no more work once ``out_of_time()`` holds."""
         ...
 
     def describe(self, state: SearchState) -> str:

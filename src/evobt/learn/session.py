@@ -26,14 +26,16 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import Any
 
 import tomli_w
 
 from evobt.errors import EvobtError
 from evobt.evaluate.scoring import make_task_scorer
+from evobt.evaluate.workers import WorkerScorer, make_run_scorer
 from evobt.genome.tokens import FALLBACK, SEQUENCE, UP
 from evobt.gp.cache import FitnessCache
-from evobt.gp.config import LearnConfig, load_config_file, make_config, same_run
+from evobt.gp.config import EXECUTION_FIELDS, LearnConfig, load_config_file, make_config, same_run
 from evobt.gp.search import Conclusion, GenerationRecord, SearchState, stop_reason
 from evobt.gp.searches import make_search
 from evobt.learn import checkpoint
@@ -125,8 +127,8 @@ class LearningSession:
         self.on_generation = on_generation
         self.task = config.load_task()
         vocabulary = self.task.pools[config.pool].vocabulary
-        scorer = make_task_scorer(self.task, config.faults, config.seed, engine)
-        self.search = make_search(config, vocabulary.conditions, vocabulary.actions, scorer)
+        self.scorer = make_run_scorer(config, self.task, engine)
+        self.search = make_search(config, vocabulary.conditions, vocabulary.actions, self.scorer)
         self.tokens = [SEQUENCE, FALLBACK, UP, *vocabulary.conditions, *vocabulary.actions]
         self.genomes = checkpoint.GenomeFile(folder.checkpoints / checkpoint.GENOMES, self.tokens)
         self.points: list[CurvePoint] = []
@@ -246,14 +248,40 @@ class LearningSession:
                 (self.folder.checkpoints / name).unlink(missing_ok=True)
 
     def run(self, state: SearchState) -> RunResult:
-        """Evolve to the end, then conclude. Ctrl-C is honoured between generations, so
-        the checkpoint it leaves is always that of a whole generation."""
+        """Evolve to the end, then conclude; the workers end with the run, however it ends."""
+        try:
+            return self._run(state)
+        finally:
+            self.close()
+
+    def start_workers(self) -> None:
+        """Start the worker processes now, where a task may fail to reach them, so that it
+        fails before any work (those of the compiled evaluator start when a batch needs them)."""
+        if isinstance(self.scorer, WorkerScorer) and not _compiled(self.task, self.engine):
+            self.scorer.pool.start()
+
+    def close(self) -> None:
+        if isinstance(self.scorer, WorkerScorer):
+            self.scorer.workers.close()
+
+    def out_of_time(self) -> bool:
+        limit = self.config.time_limit_s
+        return bool(limit) and self._clock() >= limit
+
+    def _run(self, state: SearchState) -> RunResult:
+        """Ctrl-C is honoured between generations, so the checkpoint it leaves is always that
+        of a whole generation; during the final choice it stops the run at once (a resumed
+        run makes the final choice again)."""
         progress = Progress(
             self.config.generations, enabled=not self.quiet, episode_budget=self.config.episode_budget
         )
         last_checkpoint = time.monotonic()
+        timed_out = False
         with _DeferredInterrupt() as interrupt:
             while not self.search.finished(state):
+                if self.out_of_time():
+                    timed_out = True
+                    break
                 self.search.step(state, self._clock)
                 self._after_generation(state)
                 now = time.monotonic()
@@ -266,14 +294,18 @@ class LearningSession:
                     progress.close()
                     self._checkpoint(state)
                     self._write_outputs(state, final=False)
-                    meta = self.folder.read_meta()
-                    meta.update(status="interrupted", interrupted=_now())
-                    self.folder.write_meta(meta)
+                    self._mark_interrupted()
                     raise KeyboardInterrupt
             progress.update(state.generation, state.cache.episodes, self.search.describe(state), force=True)
             progress.close()
             self._checkpoint(state, final=True)
-            conclusion = self.search.conclude(state, progress.stage)
+            try:
+                interrupt.raise_now()
+                conclusion = self.search.conclude(state, progress.stage, self.out_of_time)
+            except KeyboardInterrupt:
+                progress.close()
+                self._mark_interrupted()
+                raise
             progress.close()
         self._write_outputs(state, final=True, conclusion=conclusion)
         meta = self.folder.read_meta()
@@ -282,14 +314,23 @@ class LearningSession:
             finished=_now(),
             wall_s=round(self._clock(), 3),
             search=self.search.name,
-            stop_reason=stop_reason(self.config, state),
+            stop_reason="time limit reached" if timed_out else stop_reason(self.config, state),
             episodes=state.cache.episodes + conclusion.extra_episodes,
         )
+        if self.config.time_limit_s:
+            meta["time_limit_s"] = self.config.time_limit_s
+        if isinstance(self.scorer, WorkerScorer):
+            meta["workers"] = self.scorer.report()
         self.folder.write_meta(meta)
         return RunResult(
             self.folder.path, " ".join(conclusion.tree), conclusion.fitness, state.generation,
             state.cache.episodes + conclusion.extra_episodes, True, conclusion.interval,
         )
+
+    def _mark_interrupted(self) -> None:
+        meta = self.folder.read_meta()
+        meta.update(status="interrupted", interrupted=_now())
+        self.folder.write_meta(meta)
 
     def _write_outputs(self, state: SearchState, final: bool, conclusion: Conclusion | None = None) -> None:
         if conclusion is None:
@@ -305,6 +346,8 @@ class LearningSession:
         if final:
             seed = final_episode_seed(self.config.seed)
             score = make_task_scorer(self.task, self.config.faults, seed, self.engine)
+            if isinstance(self.scorer, WorkerScorer):
+                score = self.scorer.with_seed(seed, score)
             count = self.config.final_episodes
             values, completed = score([best] * count, range(count))
             write_final(path / "final.json", best, list(values), list(completed), self.config.faults, seed)
@@ -325,6 +368,7 @@ class _DeferredInterrupt:
 
     def __init__(self) -> None:
         self.requested = False
+        self.immediate = False
         self._previous: object = None
 
     def __enter__(self) -> _DeferredInterrupt:
@@ -333,11 +377,27 @@ class _DeferredInterrupt:
         return self
 
     def _request(self, signum: int, frame: object) -> None:
+        if self.immediate:
+            raise KeyboardInterrupt
         self.requested = True
+
+    def raise_now(self) -> None:
+        """From now on Ctrl-C interrupts at once; one already asked for does so here."""
+        self.immediate = True
+        if self.requested:
+            raise KeyboardInterrupt
 
     def __exit__(self, *exc: object) -> None:
         if self._previous is not None:
             signal.signal(signal.SIGINT, self._previous)
+
+
+def _compiled(task: object, engine: str) -> bool:
+    """Whether the paper's task is scored by the compiled evaluator (a microsecond an episode)."""
+    from evobt.evaluate.evaluators import get_evaluator
+    from evobt.tasks.pickplace.task import PickPlaceTask
+
+    return isinstance(task, PickPlaceTask) and get_evaluator(engine).name == "fast"
 
 
 def _now() -> str:
@@ -396,7 +456,13 @@ def learn(
     with folder_lock(folder.path):
         if folder.holds_run():
             raise EvobtError(f"{folder.path} already holds a run; continue it with --resume {folder.path}")
-        return session.run(session.start_new(init_sources))
+        try:
+            session.start_workers()
+            state = session.start_new(init_sources)
+        except BaseException:
+            session.close()
+            raise
+        return session.run(state)
 
 
 def resume(
@@ -406,8 +472,12 @@ def resume(
     quiet: bool = False,
     checkpoint_generations: int = 100,
     checkpoint_seconds: float = 10.0,
+    execution: dict[str, Any] | None = None,
 ) -> RunResult:
-    """Continue the run in ``path`` from its newest intact checkpoint (refused if another process writes there)."""
+    """Continue the run in ``path`` from its newest intact checkpoint (refused if another process writes there).
+
+    ``execution`` may set the fields that say how the run is carried out (``workers``,
+    ``executor``, ``ray_address``), which never change what it gives."""
     folder = RunFolder(path)
     if not folder.path.is_dir() or not folder.config.exists():
         raise EvobtError(f"{path} is not a run folder (no config.toml)")
@@ -415,13 +485,27 @@ def resume(
         return _resume(
             path, folder, engine=engine, quiet=quiet,
             checkpoint_generations=checkpoint_generations, checkpoint_seconds=checkpoint_seconds,
+            execution=execution or {},
         )
 
 
 def _resume(
-    path: Path, folder: RunFolder, *, engine: str, quiet: bool, checkpoint_generations: int, checkpoint_seconds: float
+    path: Path,
+    folder: RunFolder,
+    *,
+    engine: str,
+    quiet: bool,
+    checkpoint_generations: int,
+    checkpoint_seconds: float,
+    execution: dict[str, Any],
 ) -> RunResult:
+    unknown = set(execution) - set(EXECUTION_FIELDS)
+    if unknown:
+        changed = ", ".join(sorted(unknown))
+        raise EvobtError(f"a resumed run may change only {', '.join(EXECUTION_FIELDS)}, not {changed}")
     config = make_config(load_config_file(folder.config))
+    if execution:
+        config = make_config({**config.to_dict(), **execution})
     if folder.read_meta().get("status") == "finished" and (folder.path / "final.json").exists():
         try:
             best = json.loads((folder.path / "best.json").read_text(encoding="utf-8"))
@@ -435,4 +519,10 @@ def _resume(
         config, folder, engine=engine, quiet=quiet,
         checkpoint_generations=checkpoint_generations, checkpoint_seconds=checkpoint_seconds,
     )
-    return session.run(session.resume())
+    try:
+        session.start_workers()
+        state = session.resume()
+    except BaseException:
+        session.close()
+        raise
+    return session.run(state)

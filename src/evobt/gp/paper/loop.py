@@ -122,7 +122,12 @@ class Evolution:
             )
         )
 
-    def conclude(self, state: SearchState, report: Callable[[str], None] | None = None) -> Conclusion:
+    def conclude(
+        self,
+        state: SearchState,
+        report: Callable[[str], None] | None = None,
+        out_of_time: Callable[[], bool] = lambda: False,
+    ) -> Conclusion:
         """The best of the last population, with its running mean (the paper's report)."""
         return Conclusion(state.best_tree, state.best_fitness, state.cache.evaluations(state.best_tree))
 

@@ -71,10 +71,15 @@ class FinalChoice:
         return [math.fsum(values) / count for values, _ in self.score_on(trees, base, count)]
 
     def conclude(
-        self, candidates: list[Tree], evolution_episodes: int, report: Callable[[str], None] | None = None
+        self,
+        candidates: list[Tree],
+        evolution_episodes: int,
+        report: Callable[[str], None] | None = None,
+        out_of_time: Callable[[], bool] = lambda: False,
     ) -> Conclusion:
         """The reported tree among ``candidates``; polishing may spend a share of
-        ``evolution_episodes`` (the episodes the evolution spent)."""
+        ``evolution_episodes`` (the episodes the evolution spent), and starts no round
+        once ``out_of_time()`` holds."""
         config = self.config
         count = config.select_episodes
         tell = report or (lambda text: None)
@@ -86,7 +91,7 @@ class FinalChoice:
         selected_length = tree_length(tree)
         edits = 0
         if config.polish_edits:
-            tree, mean, edits, polish_spent = self._polish(tree, mean, evolution_episodes, tell)
+            tree, mean, edits, polish_spent = self._polish(tree, mean, evolution_episodes, tell, out_of_time)
             spent += polish_spent
         polished_fitness = mean
         if config.simplify:
@@ -118,7 +123,12 @@ class FinalChoice:
         )
 
     def _polish(
-        self, tree: Tree, mean: float, evolution_episodes: int, tell: Callable[[str], None]
+        self,
+        tree: Tree,
+        mean: float,
+        evolution_episodes: int,
+        tell: Callable[[str], None],
+        out_of_time: Callable[[], bool],
     ) -> tuple[Tree, float, int, int]:
         """The polished tree, its mean on the selection episodes, its edits and the episodes spent."""
         config = self.config
@@ -139,6 +149,7 @@ class FinalChoice:
             branches=(self.conditions, self.actions) if config.polish_branches else None,
             quick_count=config.polish_quick_screen,
             tell=tell,
+            out_of_time=out_of_time,
         )
         if not polished.edits:
             return tree, mean, 0, polished.episodes

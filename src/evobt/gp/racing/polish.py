@@ -165,10 +165,12 @@ def polish(
     branches: tuple[Sequence[str], Sequence[str]] | None = None,
     quick_count: int = 0,
     tell: Callable[[str], None] = lambda text: None,
+    out_of_time: Callable[[], bool] = lambda: False,
 ) -> Polished:
     """Local search from ``tree``: screening on the episodes from ``screen_base``, checks on
     the ``check_count`` episodes from ``check_base``; guarded branches of
-    ``branches = (conditions, actions)`` when single edits no longer pass."""
+    ``branches = (conditions, actions)`` when single edits no longer pass; no round starts
+    once ``out_of_time()`` holds."""
     first = _Means(score_on, screen_base, screen_count)
     second = _Means(score_on, screen_base + screen_count, SECOND_ROUND * screen_count)
     checks = _Means(score_on, check_base, check_count)
@@ -213,7 +215,7 @@ def polish(
         tell(f"polishing: edit {edits + 1}, {len(options)} {what}, {len(finalists)} checked")
         return take_best(finalists)
 
-    while edits < rounds:
+    while edits < rounds and not out_of_time():
         if noisy:
             shorter = [option for option in removals(tree) if checker.is_valid(option)]
             if spent() + _prune_cost(shorter, first, checks, shortlist) > budget:

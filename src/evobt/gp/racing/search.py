@@ -264,9 +264,14 @@ class RacingSearch:
                     chosen.append(island.trees[index])
         return chosen
 
-    def conclude(self, state: SearchState, report: Callable[[str], None] | None = None) -> Conclusion:
+    def conclude(
+        self,
+        state: SearchState,
+        report: Callable[[str], None] | None = None,
+        out_of_time: Callable[[], bool] = lambda: False,
+    ) -> Conclusion:
         """The final choice (:mod:`evobt.gp.racing.final_choice`) among :meth:`candidates`."""
-        return self.final_choice.conclude(self.candidates(state), state.cache.episodes, report)
+        return self.final_choice.conclude(self.candidates(state), state.cache.episodes, report, out_of_time)
 
     def describe(self, state: SearchState) -> str:
         world: Archipelago = state.extra

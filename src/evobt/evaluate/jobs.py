@@ -1,0 +1,82 @@
+"""What a worker of a run needs and does: the scoring job, the pieces of a batch, a pool.
+
+Shared by :mod:`evobt.evaluate.workers` (which cuts batches and merges their results)
+and the pools that score pieces (:mod:`evobt.evaluate.local_pool`,
+:mod:`evobt.evaluate.ray_pool`).
+"""
+
+from __future__ import annotations
+
+import pickle
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+from evobt.errors import EvobtError
+from evobt.evaluate.scoring import make_task_scorer
+from evobt.genome.tokens import Tree
+from evobt.gp.cache import BatchScorer
+from evobt.tasks.base import Task
+
+MIN_PIECE = 16
+"""Fewest requests in a piece (fewer cost more to send than to score)."""
+
+
+@dataclass(frozen=True)
+class ScoringJob:
+    """What a worker needs to score a run's episodes: the task, its fault level, the engine.
+
+    ``task_bytes`` is the pickled task; when the task cannot be pickled it is ``None``
+    and workers load the task by ``task_name``. The seed comes with each piece, since a
+    run scores its learning and its fresh episodes with different seeds."""
+
+    task_name: str
+    task_bytes: bytes | None
+    faults: str
+    engine: str
+
+    @classmethod
+    def of(cls, task: Task, task_name: str, faults: str, engine: str) -> ScoringJob:
+        try:
+            data: bytes | None = pickle.dumps(task)
+        except Exception:  # a lambda or an open file among its attributes: workers import it by name
+            data = None
+        if data is None and ":" not in task_name:
+            raise EvobtError(f"task {task_name!r} cannot reach worker processes: it cannot be pickled")
+        return cls(task_name, data, faults, engine)
+
+    def load_task(self) -> Task:
+        if self.task_bytes is not None:
+            return pickle.loads(self.task_bytes)
+        from evobt.tasks.registry import load_task
+
+        return load_task(self.task_name, check=False)
+
+    def scorer(self, task: Task, seed: int) -> BatchScorer:
+        return make_task_scorer(task, self.faults, seed, self.engine)
+
+
+Piece = tuple[Sequence[Tree], Sequence[int]]
+Result = tuple[list[float], list[bool]]
+
+
+class Pool(Protocol):
+    """Workers that score pieces; results come back in the order of the pieces."""
+
+    size: int
+    restarts: int
+
+    def start(self) -> None: ...
+
+    def score(self, seed: int, pieces: list[Piece]) -> list[Result]: ...
+
+    def close(self) -> None: ...
+
+    def report(self) -> dict[str, Any]: ...
+
+
+def cut(count: int, pieces: int) -> list[tuple[int, int]]:
+    """``pieces`` ranges of nearly equal size covering ``range(count)``, in order."""
+    pieces = max(1, min(pieces, count // MIN_PIECE or 1))
+    bounds = [count * k // pieces for k in range(pieces + 1)]
+    return list(zip(bounds[:-1], bounds[1:], strict=True))

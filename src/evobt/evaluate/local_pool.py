@@ -1,0 +1,222 @@
+"""Worker processes on this machine, for :class:`evobt.evaluate.workers.WorkerScorer`.
+
+Each worker is a process started with ``spawn`` (a fresh interpreter, so no lock or
+thread of the run is copied into it) that loads the task once and then scores pieces
+sent over a pipe, one at a time. Pieces go to whichever worker is free, so a slow piece
+does not hold up the rest.
+
+- A worker that dies (killed, out of memory) is replaced, and its piece is scored again
+  by the new one; a piece that has killed :data:`MAX_DEATHS` workers stops the run with
+  one line.
+- Workers ignore SIGINT: Ctrl-C at a terminal reaches the whole process group, and the
+  run (which defers it to the end of a generation) still needs its workers to finish
+  that generation. They end with the run's process, even when it is killed (Linux), and
+  when it closes the pool.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import multiprocessing
+import os
+import pickle
+import signal
+import sys
+from collections import deque
+from dataclasses import dataclass
+from multiprocessing.connection import Connection, wait
+from multiprocessing.process import BaseProcess
+from typing import Any
+
+from evobt.errors import EvobtError
+from evobt.evaluate.jobs import Piece, Result, ScoringJob
+from evobt.gp.cache import BatchScorer
+
+MAX_DEATHS = 3
+"""Workers a piece may kill before the run gives up on it."""
+START_TIMEOUT_S = 300.0
+"""How long a new worker may take to load the task."""
+PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
+
+
+def end_with_parent(parent: int) -> None:
+    """In a child process: end when ``parent`` ends, even by SIGKILL (Linux only)."""
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent:  # it ended before the line above
+        os._exit(1)
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def serve(connection: Connection, job_bytes: bytes, parent: int) -> None:
+    """A worker's life: load the task, say so, then score pieces until told to stop."""
+    end_with_parent(parent)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        job: ScoringJob = pickle.loads(job_bytes)
+        task = job.load_task()
+    except BaseException as exc:  # whatever the user's module does on import
+        connection.send(("error", _one_line(exc)))
+        return
+    connection.send(("ready", os.getpid()))
+    scorers: dict[int, BatchScorer] = {}
+    while True:
+        try:
+            message = connection.recv()
+        except EOFError:
+            return
+        if message is None:
+            return
+        index, seed, genomes, episodes = message
+        try:
+            scorer = scorers.get(seed)
+            if scorer is None:
+                scorer = scorers[seed] = job.scorer(task, seed)
+            fitness, completed = scorer(genomes, episodes)
+            connection.send(("done", index, list(fitness), list(completed)))
+        except Exception as exc:
+            connection.send(("failed", index, _one_line(exc)))
+
+
+@dataclass(eq=False)
+class _Worker:
+    process: BaseProcess
+    connection: Connection
+
+    def stop(self) -> None:
+        with contextlib.suppress(OSError):
+            self.connection.send(None)
+        self.process.join(timeout=5)
+        if self.process.is_alive():
+            self.process.kill()
+            self.process.join(timeout=5)
+        self.connection.close()
+
+
+class LocalPool:
+    """``size`` worker processes for one scoring job, started by :meth:`start`."""
+
+    def __init__(self, job: ScoringJob, size: int) -> None:
+        self.job = job
+        self.size = size
+        self.restarts = 0
+        self._job_bytes = pickle.dumps(job)
+        self._context = multiprocessing.get_context("spawn")
+        self._workers: list[_Worker] = []
+
+    def start(self) -> None:
+        """Start every worker and wait until each has loaded the task (refused in one line if it cannot)."""
+        if self._workers:
+            return
+        starting = [self._spawn() for _ in range(self.size)]
+        try:
+            for worker in starting:
+                self._await_ready(worker)
+        except BaseException:
+            for worker in starting:
+                worker.stop()
+            raise
+        self._workers = starting
+
+    def _spawn(self) -> _Worker:
+        ours, theirs = self._context.Pipe()
+        process = self._context.Process(
+            target=serve, args=(theirs, self._job_bytes, os.getpid()), daemon=True, name="evobt-worker"
+        )
+        process.start()
+        theirs.close()
+        return _Worker(process, ours)
+
+    def _await_ready(self, worker: _Worker) -> None:
+        ready = wait([worker.connection, worker.process.sentinel], timeout=START_TIMEOUT_S)
+        message: Any = None
+        if worker.connection in ready:
+            with contextlib.suppress(EOFError, OSError):
+                message = worker.connection.recv()
+        if isinstance(message, tuple) and message[0] == "ready":
+            return
+        if isinstance(message, tuple) and message[0] == "error":
+            why = message[1]
+        elif not ready:
+            why = f"no answer in {START_TIMEOUT_S:.0f} s"
+        else:
+            why = f"the process ended (exit code {worker.process.exitcode})"
+        raise EvobtError(f"task {self.job.task_name!r} cannot be loaded in a worker process: {why}")
+
+    def pids(self) -> list[int]:
+        return [worker.process.pid for worker in self._workers if worker.process.pid is not None]
+
+    def score(self, seed: int, pieces: list[Piece]) -> list[Result]:
+        """Each piece's results, in order; a worker that dies is replaced and its piece redone."""
+        self.start()
+        try:
+            return self._score(seed, pieces)
+        except BaseException:
+            self.close()  # pieces still under way would answer the next batch
+            raise
+
+    def _score(self, seed: int, pieces: list[Piece]) -> list[Result]:
+        waiting = deque(range(len(pieces)))
+        results: list[Result | None] = [None] * len(pieces)
+        deaths = [0] * len(pieces)
+        idle = list(self._workers)
+        busy: dict[_Worker, int] = {}
+        while waiting or busy:
+            while idle and waiting:
+                worker, index = idle.pop(), waiting.popleft()
+                genomes, episodes = pieces[index]
+                busy[worker] = index
+                with contextlib.suppress(OSError):  # a dead worker shows on its sentinel below
+                    worker.connection.send((index, seed, list(genomes), list(episodes)))
+            signalled = set(wait([item for worker in busy for item in (worker.connection, worker.process.sentinel)]))
+            for worker in [worker for worker in busy if {worker.connection, worker.process.sentinel} & signalled]:
+                message = self._receive(worker)
+                index = busy.pop(worker)
+                if message is None:
+                    deaths[index] += 1
+                    if deaths[index] >= MAX_DEATHS:
+                        raise EvobtError(
+                            f"worker processes died {deaths[index]} times scoring the same episodes "
+                            f"(last exit code {worker.process.exitcode})"
+                        )
+                    waiting.appendleft(index)
+                    idle.append(self._replace(worker))
+                elif message[0] == "failed":
+                    raise EvobtError(f"task {self.job.task_name!r} failed in a worker process: {message[2]}")
+                else:
+                    results[index] = (message[2], message[3])
+                    idle.append(worker)
+        return [result for result in results if result is not None]
+
+    @staticmethod
+    def _receive(worker: _Worker) -> Any:
+        """The worker's answer, or None if it died without one."""
+        try:
+            if worker.connection.poll():
+                return worker.connection.recv()
+        except (EOFError, OSError):
+            pass
+        return None
+
+    def _replace(self, dead: _Worker) -> _Worker:
+        dead.process.join(timeout=5)
+        dead.connection.close()
+        fresh = self._spawn()
+        self._await_ready(fresh)
+        self._workers[self._workers.index(dead)] = fresh
+        self.restarts += 1
+        return fresh
+
+    def close(self) -> None:
+        workers, self._workers = self._workers, []
+        for worker in workers:
+            worker.stop()
+
+    def report(self) -> dict[str, Any]:
+        return {"executor": "local", "workers": self.size, "worker_restarts": self.restarts}
+

@@ -1,0 +1,165 @@
+"""One run's batches of (tree, episode) requests, scored on many processes or a Ray cluster.
+
+Episode ``k`` of a tree draws only from the stream of ``(seed, k)``, so it gives the
+same outcome wherever it runs. :class:`WorkerScorer` therefore cuts a batch into pieces,
+scores them on workers, and puts the results back in request order: the run gets the
+numbers one process would give, bit for bit, for any number of workers and either
+executor, and the search above never knows.
+
+Sending costs a little (the requests out, the results back), so a batch too small to
+pay for it is scored in the run's own process: the scorer keeps an estimate of the
+seconds one episode takes and sends a batch only when it would take longer than
+:data:`MIN_PARALLEL_SECONDS` in one process. The compiled evaluator of the paper's task
+(a microsecond an episode) thus keeps its generations at home and sends only the large
+batches of the final choice; a Python task sends nearly every batch. The estimate
+decides only where a batch runs, never what it gives.
+
+The task reaches the workers pickled, or, when it cannot be pickled, by its name
+(``module:NAME``), which every worker imports; a task that reaches no worker stops the
+run with one line before any work. Workers that die are replaced and their piece is
+scored again (:mod:`evobt.evaluate.local_pool`, :mod:`evobt.evaluate.ray_pool`).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from evobt.errors import EvobtError
+from evobt.evaluate.jobs import MIN_PIECE, Pool, ScoringJob, cut
+from evobt.evaluate.scoring import make_task_scorer
+from evobt.genome.tokens import Tree
+from evobt.gp.cache import BatchScorer
+from evobt.gp.config import EXECUTORS, LearnConfig
+from evobt.tasks.base import Task
+
+MIN_PARALLEL_SECONDS = 0.02
+"""A batch goes to the workers only when one process would take longer than this."""
+PIECES_PER_WORKER = 4
+"""Pieces a batch is cut into per worker, so that a slow piece does not keep the others idle."""
+
+
+def available_cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
+@dataclass
+class Workers:
+    """Which pool a run asked for; the pool itself is made when first needed, so a run whose
+    batches all stay at home imports no process machinery."""
+
+    job: ScoringJob
+    size: int
+    executor: str = "local"
+    address: str = ""
+    _pool: Pool | None = None
+
+    @property
+    def pool(self) -> Pool:
+        if self._pool is None:
+            self._pool = make_pool(self.job, self.size, self.executor, self.address)
+        return self._pool
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.close()
+
+    def report(self) -> dict[str, Any]:
+        if self._pool is None:
+            return {"executor": self.executor, "workers": self.size}
+        return self._pool.report()
+
+
+@dataclass
+class WorkerScorer:
+    """A batch scorer of one run that sends its larger batches to a pool of workers."""
+
+    local: BatchScorer
+    seed: int
+    workers: Workers
+    seconds_per_episode: float = 0.0
+    """The estimate that decides where a batch runs (0: unknown yet, score at home)."""
+    sent_batches: int = 0
+    home_batches: int = 0
+    _samples: list[float] = field(default_factory=list)
+
+    @property
+    def pool(self) -> Pool:
+        return self.workers.pool
+
+    def __call__(self, genomes: Sequence[Tree], episodes: Sequence[int]) -> tuple[list[float], list[bool]]:
+        count = len(genomes)
+        if (
+            self.workers.size < 2 and self.workers.executor == "local"
+            or count < 2 * MIN_PIECE
+            or count * self.seconds_per_episode < MIN_PARALLEL_SECONDS
+        ):
+            started = time.perf_counter()
+            fitness, completed = self.local(genomes, episodes)
+            self._learn((time.perf_counter() - started) / max(count, 1))
+            self.home_batches += 1
+            return list(fitness), list(completed)
+        return self.send(genomes, episodes)
+
+    def send(self, genomes: Sequence[Tree], episodes: Sequence[int]) -> tuple[list[float], list[bool]]:
+        """Score on the workers, whatever the batch's size."""
+        count = len(genomes)
+        started = time.perf_counter()
+        pool = self.pool
+        pool.start()  # a cluster's size is known once joined
+        ranges = cut(count, pool.size * PIECES_PER_WORKER)
+        results = pool.score(self.seed, [(genomes[a:b], episodes[a:b]) for a, b in ranges])
+        self._learn((time.perf_counter() - started) * pool.size / max(count, 1))
+        self.sent_batches += 1
+        fitness: list[float] = []
+        completed: list[bool] = []
+        for values, done in results:
+            fitness.extend(values)
+            completed.extend(done)
+        return fitness, completed
+
+    def _learn(self, seconds: float) -> None:
+        """The median of the last few per-episode costs: a slow batch (a page fault, a
+        busy machine) does not send the next ones away."""
+        self._samples = [*self._samples[-4:], seconds]
+        self.seconds_per_episode = sorted(self._samples)[len(self._samples) // 2]
+
+    def report(self) -> dict[str, Any]:
+        """Where the run's batches went, for ``meta.json``."""
+        return {**self.workers.report(), "batches_sent": self.sent_batches, "batches_at_home": self.home_batches}
+
+    def with_seed(self, seed: int, local: BatchScorer) -> WorkerScorer:
+        """The same workers for another seed (a run's fresh episodes)."""
+        return WorkerScorer(local, seed, self.workers, self.seconds_per_episode)
+
+
+def make_run_scorer(config: LearnConfig, task: Task, engine: str = "auto") -> BatchScorer:
+    """The batch scorer of a run: its own process alone (``workers`` 1, or a machine of one
+    core), or a :class:`WorkerScorer` over the pool the configuration asks for."""
+    local = make_task_scorer(task, config.faults, config.seed, engine)
+    workers = config.workers or available_cores()
+    if config.executor == "local" and workers < 2:
+        return local
+    job = ScoringJob.of(task, config.task, config.faults, engine)
+    return WorkerScorer(local, config.seed, Workers(job, workers, config.executor, config.ray_address))
+
+
+def make_pool(job: ScoringJob, workers: int, executor: str = "local", address: str = "") -> Pool:
+    """``workers`` local processes, or Ray tasks on a local instance of ``workers`` CPUs or
+    on the cluster at ``address``. Nothing starts until :meth:`Pool.start`."""
+    if executor == "local":
+        from evobt.evaluate.local_pool import LocalPool
+
+        return LocalPool(job, workers)
+    if executor == "ray":
+        from evobt.evaluate.ray_pool import RayPool
+
+        return RayPool(job, workers, address)
+    raise EvobtError(f"unknown executor {executor!r}; known: {', '.join(EXECUTORS)}")
