@@ -343,3 +343,53 @@ def test_resuming_a_finished_run_changes_nothing(reference_run: Path) -> None:
     result = resume(reference_run, quiet=True)
     assert result.finished
     assert {p: p.read_bytes() for p in reference_run.rglob("*") if p.is_file()} == before
+
+
+def test_a_time_limit_stops_evolving_and_is_recorded(tmp_path: Path) -> None:
+    folder = tmp_path / "limited"
+    result = evobt("learn", "--faults", "stoch3", "--generations", "1000000", "--episode-budget", "1000000000",
+                   "--time-limit", "1.5s", "--out", str(folder), "--quiet", "--workers", "1")
+    assert result.returncode == 0, result.stderr
+    meta = json.loads((folder / "meta.json").read_text())
+    assert meta["stop_reason"] == "time limit reached" and meta["time_limit_s"] == 1.5
+    assert 'time_limit_s = 1.5' in (folder / "config.toml").read_text()
+    rows = log_without_wall(folder)
+    assert 1 < len(rows) < 1_000_000 and (folder / "final.json").exists()
+
+
+@pytest.mark.parametrize(
+    ("words", "message"),
+    [
+        (["--time-limit", "soon"], "'soon' is not a duration such as 90s, 15m, 2h or 1h30m"),
+        (["--time-limit", "0s"], "'0s' must be a positive duration"),
+        (["--workers", "-1"], "-1 is out of range (from 0 to 4096)"),
+        (["--executor", "slurm"], "invalid choice: 'slurm'"),
+    ],
+)
+def test_bad_worker_and_time_options_are_one_line(words: list[str], message: str, tmp_path: Path) -> None:
+    result = evobt("learn", *words, "--out", str(tmp_path / "x"))
+    assert result.returncode == 2 and message in result.stderr and len(result.stderr.splitlines()) == 1
+
+
+def test_durations_read_as_people_write_them() -> None:
+    from evobt.cli.options import duration
+
+    assert [duration(text) for text in ("90", "90s", "15m", "2h", "1h30m", "0.5h", "1d")] == [
+        90.0, 90.0, 900.0, 7200.0, 5400.0, 1800.0, 86400.0,
+    ]
+
+
+@pytest.mark.parametrize(
+    ("values", "message"),
+    [
+        ({"workers": 5000}, "workers must be from 0 (one per core) to 4096"),
+        ({"executor": "slurm"}, "unknown executor 'slurm'; known: local, ray"),
+        ({"ray_address": "host:1"}, "ray_address is for the ray executor"),
+        ({"time_limit_s": -1}, "time_limit_s must be 0 (no limit) or positive"),
+    ],
+)
+def test_bad_execution_values_are_refused(values: dict[str, object], message: str) -> None:
+    from evobt.errors import EvobtError
+
+    with pytest.raises(EvobtError, match=__import__("re").escape(message)):
+        make_config({"faults": "deterministic", **values})

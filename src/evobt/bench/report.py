@@ -8,6 +8,7 @@ from pathlib import Path
 from evobt import __version__
 from evobt.bench import machine
 from evobt.bench.run import ENGINES, LEVELS, Results
+from evobt.bench.sections import aligned
 
 # The authors' code on this kind of machine (issue 4): quoted, not measured by evobt.
 AUTHORS_EPISODES_PER_S = (500, 1200)
@@ -82,15 +83,9 @@ def rows(results: Results) -> list[tuple[str, ...]]:
 
 
 def text_table(results: Results) -> str:
-    table = [("measurement (scenario 1)", *LEVELS), *rows(results)]
-    widths = [max(len(row[column]) for row in table) for column in range(len(table[0]))]
-    lines = []
-    for number, row in enumerate(table):
-        cells = [row[0].ljust(widths[0])] + [cell.rjust(width) for cell, width in zip(row[1:], widths[1:], strict=True)]
-        lines.append("  ".join(cells))
-        if number == 0:
-            lines.append("  ".join("-" * width for width in widths))
+    lines = aligned([("measurement (scenario 1)", *LEVELS), *rows(results)])
     lines.append(f"start-up of one `evobt evaluate` process: {results.startup_s * 1000:.0f} ms")
+    lines += ["\n" + section.text() for section in results.sections]
     return "\n".join(lines)
 
 
@@ -134,6 +129,7 @@ def markdown(results: Results, command: str) -> str:
         "present, is one whole `evobt learn --faults F --seed 1` process with every default (the racing search, "
         "its final choice and polishing included), the run the 30 s aimed at for scenario 1 is about.",
         "",
+        *(section.markdown() for section in results.sections),
     ]
     return "\n".join(lines)
 

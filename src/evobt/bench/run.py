@@ -6,7 +6,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from evobt.bench import measure
+from evobt.bench.sections import Section
 from evobt.bench.trees import STANDARD_COUNT, STANDARD_SEED, standard_trees
+from evobt.bench.workers import worker_section
 from evobt.tasks.pickplace.settings import PickPlaceSettings
 
 ENGINES = ("fast", "reference", "pytrees")
@@ -24,6 +26,8 @@ class Plan:
     generations: int = 8000
     learn_process: bool = True
     default_search: bool = True
+    worker_budget: int = 60_000
+    """Episodes of each whole run of a Python task on 1 and 2 workers and on Ray (0: none)."""
     repeats: int = measure.REPEATS
 
     @classmethod
@@ -36,6 +40,7 @@ class Plan:
             generations=generations,
             learn_process=False,
             default_search=False,
+            worker_budget=0,
         )
 
 
@@ -50,6 +55,8 @@ class Results:
     learning: list[measure.LearningTiming] = field(default_factory=list)
     learn_process_s: dict[str, float] = field(default_factory=dict)
     default_search_s: dict[str, float] = field(default_factory=dict)
+    sections: list[Section] = field(default_factory=list)
+    """Tables of their own, after the main one."""
     tree_count: int = 0
     process_engine: str = "fast"
     process_episodes: int = 0
@@ -94,4 +101,7 @@ def run_benchmark(plan: Plan, progress: Callable[[str], None] = lambda _: None) 
         for level in LEVELS:
             progress(f"default search {level}")
             results.default_search_s[level] = measure.default_search_seconds(level, "auto")
+    if plan.worker_budget:
+        progress("whole runs of Python tasks on 1 and 2 workers and on Ray")
+        results.sections.append(worker_section(plan.worker_budget))
     return results

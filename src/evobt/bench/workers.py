@@ -1,0 +1,80 @@
+"""Whole learning runs of Python tasks on one process, on worker processes and on Ray.
+
+A run's episodes/s is what a user waits for: the episodes it scored (evolution, final
+choice, fresh episodes) over its wall time, start-up of the workers included. The same
+run is made with each executor, side by side, and the results must be the same run.
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from evobt.bench.sections import Section
+from evobt.errors import EvobtError
+from evobt.gp.config import make_config
+from evobt.learn import learn
+
+TASKS = {"bricks-clutter": "bricks-clutter, noisy", "bricks": "bricks (tutorial-sized: 3 bricks), noisy"}
+SETUPS = (
+    ("1 process", {"workers": 1}), ("2 workers", {"workers": 2}), ("Ray, 2 CPUs", {"workers": 2, "executor": "ray"}),
+)
+
+
+@dataclass(frozen=True)
+class RunTiming:
+    episodes: int
+    seconds: float
+    tree: str
+
+    @property
+    def rate(self) -> float:
+        return self.episodes / self.seconds
+
+
+def timed_run(task: str, budget: int, values: dict[str, object]) -> RunTiming | None:
+    """One default-search run of ``task`` at its noisy level on ``budget`` episodes (None: Ray missing)."""
+    config = make_config({"task": task, "faults": "noisy", "seed": 1, "episode_budget": budget, **values})
+    with tempfile.TemporaryDirectory() as folder:
+        start = time.perf_counter()
+        try:
+            learn(config, Path(folder) / "run", quiet=True)
+        except EvobtError as exc:
+            if "needs Ray" in str(exc):
+                return None
+            raise
+        seconds = time.perf_counter() - start
+        meta = json.loads((Path(folder) / "run" / "meta.json").read_text())
+        best = json.loads((Path(folder) / "run" / "best.json").read_text())
+    return RunTiming(int(meta["episodes"]) + config.final_episodes, seconds, best["text"])
+
+
+def worker_section(budget: int) -> Section:
+    rows: list[tuple[str, ...]] = []
+    for task, label in TASKS.items():
+        timings = {name: timed_run(task, budget, values) for name, values in SETUPS}
+        base = timings["1 process"]
+        assert base is not None
+        for name, timing in timings.items():
+            if timing is None:
+                rows.append((label, name, "Ray not installed", "", "", ""))
+                continue
+            same = "yes" if timing.tree == base.tree and timing.episodes == base.episodes else "NO"
+            rows.append(
+                (label, name, f"{timing.rate:,.0f}", f"{timing.seconds:.1f}", f"{timing.rate / base.rate:.2f}x", same)
+            )
+    note = (
+        f"One default `evobt learn --task T --faults noisy --seed 1 --episode-budget {budget}` run per row, made in "
+        "this process one after another; episodes/s is every episode the run scored (its final 1000 fresh ones "
+        "included) over its wall time, start-up of the workers or of Ray included. `same run`: the same tree and "
+        "the same episodes as on one process."
+    )
+    return Section(
+        "One run on many workers",
+        ("task", "executor", "episodes/s", "wall (s)", "vs 1 process", "same run"),
+        rows,
+        note,
+    )
