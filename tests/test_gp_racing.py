@@ -185,3 +185,36 @@ def test_migration_sends_each_islands_best_to_the_worst_place_of_the_next_island
     assert islands[1].trees == [trees[3], trees[4], trees[0]] and islands[1].fitness[2] == -1.0
     assert islands[2].trees == [trees[6], trees[7], trees[3]]
     assert islands[0].trees == [trees[0], trees[1], trees[6]]
+
+
+def test_the_stopping_record_is_beaten_only_beyond_its_interval_and_stands_by_episodes_and_generations() -> None:
+    from evobt.gp.racing.stopping import Record
+
+    record = Record()
+    assert not record.stalled(10**9, 10**6, patience=1.0, min_generations=0)  # no record yet
+    record.offer(-20.0, 0.5, episodes=1000, generation=10)
+    assert (record.mean, record.episodes, record.generation) == (-20.0, 1000, 10)
+    record.offer(-19.6, 0.1, episodes=1500, generation=12)  # within the half width: noise
+    record.offer(-20.0 + 0.19, 0.0, episodes=1600, generation=13)  # within 1 % as well
+    assert record.episodes == 1000
+    record.offer(-19.4, 0.2, episodes=2000, generation=20)
+    assert (record.mean, record.half_width, record.episodes) == (-19.4, 0.2, 2000)
+    assert not record.stalled(3999, 100, patience=1.0, min_generations=5)  # not twice the episodes yet
+    assert not record.stalled(4000, 24, patience=1.0, min_generations=5)  # not 5 generations yet
+    assert record.stalled(4000, 25, patience=1.0, min_generations=5)
+    assert not record.stalled(4000, 25, patience=0.0, min_generations=5)  # patience 0: never
+    assert Record.from_dict(record.to_dict()) == record and Record.from_dict(None) == Record()
+
+
+def test_a_run_stops_when_its_best_tree_has_settled_and_says_so(tmp_path: Path) -> None:
+    values = {"faults": "deterministic", "generations": 5000, "seed": 2, "stop_min_generations": 30,
+              "select_episodes": 1, "confirm_episodes": 1, "final_episodes": 10}
+    learn(make_config(values), tmp_path / "run", quiet=True)
+    meta = json.loads((tmp_path / "run" / "meta.json").read_text())
+    rows = (tmp_path / "run" / "log.csv").read_text().splitlines()[1:]
+    assert meta["stop_reason"] == "best tree settled" and 30 < len(rows) < 5000
+    history = (tmp_path / "run" / "history.tsv").read_text().splitlines()[1:]
+    last_change = int(history[-1].split("\t")[0])
+    assert len(rows) - 1 >= last_change + 30
+    learn(make_config({**values, "stop_patience": 0.0, "generations": len(rows) + 50}), tmp_path / "on", quiet=True)
+    assert json.loads((tmp_path / "on" / "meta.json").read_text())["stop_reason"] == "generations done"

@@ -26,8 +26,9 @@ SEARCHES = {
         "preset": "racing", "faults": "stoch3", "generations": 100, "seed": 3, "final_episodes": 50, "islands": 2,
         "restart_after": 30, "select_episodes": 100, "confirm_episodes": 100,
     },
-    "polish": {
-        "preset": "plan-racing-polish-branches", "faults": "stoch3", "generations": 60, "seed": 3, "final_episodes": 50,
+    "default": {
+        "preset": "default", "faults": "stoch3", "generations": 60, "seed": 3, "final_episodes": 50,
+        "stop_min_generations": 8,
         "islands": 2, "restart_after": 30, "select_episodes": 100, "confirm_episodes": 100, "polish_screen": 20,
         "polish_check": 200,
     },
@@ -83,7 +84,8 @@ def test_a_run_folder_holds_every_result_file(reference_run: Path, small: dict[s
     header = (reference_run / "log.csv").read_text().splitlines()[0]
     assert header == "generation,episodes,best_fitness,mean_fitness,best_length,wall_s"
     rows = log_without_wall(reference_run)[1:]
-    assert [int(row[0]) for row in rows] == list(range(small["generations"]))
+    settled = json.loads((reference_run / "meta.json").read_text())["stop_reason"] == "best tree settled"
+    assert [int(row[0]) for row in rows] == list(range(len(rows) if settled else small["generations"]))
     episodes = [int(row[1]) for row in rows]
     config = make_config(small)
     shared = len(config.initial_trees)  # every island starts from them; they are scored once
@@ -256,8 +258,9 @@ def test_a_damaged_newest_block_of_the_genome_file_falls_back_to_the_previous_ch
     reference_run: Path, small: dict[str, object], tmp_path: Path
 ) -> None:
     folder = tmp_path / "run"
-    every = int(small["generations"]) // 4
-    stopped_run(small, folder, int(small["generations"]) - 10, every=every)
+    generations = len(log_without_wall(reference_run)) - 1  # the default search may stop before its last
+    every = generations // 4
+    stopped_run(small, folder, generations - 10, every=every)
     genomes = folder / "checkpoint" / "genomes.bin"
     data = bytearray(genomes.read_bytes())
     data[-1] ^= 0x01  # the block of the newest checkpoint (generation 3 * every)

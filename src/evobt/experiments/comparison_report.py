@@ -23,8 +23,10 @@ from pathlib import Path
 from evobt.evaluate.scoring import make_task_scorer
 from evobt.experiments.definitions import Comparison, Experiment, Target
 from evobt.experiments.runs import RunOutcome, read_json
+from evobt.gp.cache import BatchScorer
 from evobt.gp.config import load_config_file, make_config
 from evobt.learn.files import atomic_write_text
+from evobt.stats import mean_and_margin
 
 CURVE_EPISODES = 200
 CURVE_POINTS = 40
@@ -53,6 +55,13 @@ class SearchRun:
     curve: list[tuple[int, float, float]]
     """(episodes, wall seconds, success rate of the best tree then)."""
     tree: str
+    found_s: float = 0.0
+    """Wall seconds when the run's best tree was first as good as its final one (:func:`found_at`)."""
+
+    @property
+    def wall_to_found(self) -> float:
+        """How much longer the run took than it needed to hold its final tree (or one as good)."""
+        return self.wall_s / self.found_s if self.found_s > 0 else 1.0
 
     @property
     def matches_expert(self) -> bool:
@@ -80,6 +89,21 @@ def _history(folder: Path) -> list[tuple[int, float, tuple[str, ...]]]:
         generation, episodes, text = line.split("\t")
         points.append((int(episodes), wall.get(int(generation), 0.0), tuple(text.split())))
     return points
+
+
+def found_at(folder: Path, scorer: BatchScorer, count: int, final: tuple[str, ...]) -> float:
+    """Wall seconds when the best tree of the run first was as good as its final tree: its
+    mean on the run's ``count`` fresh episodes no lower than the final tree's by more than
+    two standard errors of the paired differences. When no tree of the evolution was (the
+    final choice made it), the end of the evolution."""
+    final_values, _ = scorer([final] * count, range(count))
+    for _, wall_s, tree in _history(folder):
+        values, _ = scorer([tree] * count, range(count))
+        mean, margin = mean_and_margin([a - b for a, b in zip(values, final_values, strict=True)])
+        if mean >= -margin:
+            return wall_s
+    with open(folder / "log.csv", newline="", encoding="utf-8") as handle:
+        return max((float(row["wall_s"]) for row in csv.DictReader(handle)), default=0.0)
 
 
 def _thin(points: list[tuple[int, float, tuple[str, ...]]]) -> list[tuple[int, float, tuple[str, ...]]]:
@@ -117,9 +141,10 @@ def load_search_run(outcome: RunOutcome, target: Target, method: str, plan: bool
         curve.append((episodes, wall_s, sum(done) / CURVE_EPISODES))
     total = int(meta.get("episodes", curve[-1][0] if curve else 0))
     curve.append((total, float(meta.get("wall_s", 0.0)), float(final["success_rate"])))
+    found_s = found_at(folder, scorer, count, tuple(str(final["text"]).split()))
     runs = [SearchRun(
         target.name, method, config.seed, float(final["success_rate"]), float(final["fitness_mean"]),
-        expert_success, expert_fitness, float(meta.get("wall_s", 0.0)), total, curve, str(final["text"]),
+        expert_success, expert_fitness, float(meta.get("wall_s", 0.0)), total, curve, str(final["text"]), found_s,
     )]
     if plan:
         from evobt.plan import make_plan
@@ -240,21 +265,23 @@ def summary_markdown(
         "Medians, with the worst run in brackets. A run matches the expert when its success rate is no lower by "
         "more than 0.01 and its mean fitness no lower by more than 2 %. 'At expert': the runs whose best tree "
         "reached the expert's success rate (less 0.01; on 200 fresh episodes while learning), with the median "
-        "episodes and wall seconds it took them.",
+        "episodes and wall seconds it took them. 'Wall / found': the run's wall time over the time at which its "
+        "best tree was first as good as its final tree (no lower on the same fresh episodes by more than two "
+        "standard errors of the paired differences; the end of evolution when only the final choice made it).",
         "",
         "| condition | expert success, fitness | method | runs | success rate | mean fitness | matches expert "
-        "| wall s | episodes | at expert | episodes to it | s to it |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| wall s | episodes | at expert | episodes to it | s to it | wall / found |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     rows = io.StringIO()
     writer = csv.writer(rows, lineterminator="\n")
     writer.writerow(["target", "method", "seed", "success", "fitness", "expert_success", "expert_fitness",
-                     "matches_expert", "wall_s", "episodes", "tree"])
+                     "matches_expert", "wall_s", "episodes", "found_s", "tree"])
     for target in comparison.targets:
         for method in _methods(comparison):
             runs = by_key.get((target.name, method), [])
             if not runs:
-                lines.append(f"| {target.label} | - | {labels[method]} | 0/{runs_asked} |" + " - |" * 8)
+                lines.append(f"| {target.label} | - | {labels[method]} | 0/{runs_asked} |" + " - |" * 9)
                 continue
             expert = (
                 statistics.fmean(r.expert_success for r in runs), statistics.fmean(r.expert_fitness for r in runs)
@@ -264,11 +291,13 @@ def summary_markdown(
                 f"| {target.label} | {expert[0]:.3f}, {expert[1]:.2f} | {labels[method]} | {len(runs)}/{runs_asked} | "
                 f"{_range([r.success for r in runs], 3)} | {_range([r.fitness for r in runs], 2)} | "
                 f"{matched}/{len(runs)} | {_range([r.wall_s for r in runs], 1, worst_is_low=False)} | "
-                f"{statistics.median(r.episodes for r in runs):,.0f} | {_to_expert(runs)} |"
+                f"{statistics.median(r.episodes for r in runs):,.0f} | {_to_expert(runs)} | "
+                f"{_range([r.wall_to_found for r in runs], 1, worst_is_low=False)} |"
             )
             for run in runs:
                 writer.writerow([run.target, run.method, run.seed, run.success, run.fitness, run.expert_success,
-                                 run.expert_fitness, run.matches_expert, run.wall_s, run.episodes, run.tree])
+                                 run.expert_fitness, run.matches_expert, run.wall_s, run.episodes, run.found_s,
+                                 run.tree])
     lines += ["", "## Best trees", ""]
     for target in comparison.targets:
         for method in _methods(comparison):

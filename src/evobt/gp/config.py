@@ -100,6 +100,11 @@ class LearnConfig:
     # the plan (start_from_plan, --init plan) tries in turn the uncertain actions that make a
     # condition true (scenario 2: each table); false, the first of them only
     plan_alternatives: bool = False
+    # the racing search stops evolving once its best settled tree (a whole race run) has not
+    # improved beyond its interval for stop_patience times the episodes spent when it last did
+    # (0: never), and for at least stop_min_generations generations
+    stop_patience: float = 0.0
+    stop_min_generations: int = 0
     # stop evolving once the run has taken this many seconds of wall time (0: no limit); the
     # final choice still runs. A run with a time limit depends on the machine's speed.
     time_limit_s: float = 0.0
@@ -179,7 +184,7 @@ class LearnConfig:
         if not values["polish_edits"]:
             for name in POLISH_FIELDS:
                 del values[name]
-        for name in ("polish_branches", "polish_quick_screen", "time_limit_s"):
+        for name in ("polish_branches", "polish_quick_screen", "time_limit_s", "stop_patience", "stop_min_generations"):
             if name in values and not values[name]:
                 del values[name]
         return values
@@ -302,6 +307,10 @@ def _check_racing(config: LearnConfig) -> None:
         raise EvobtError(f"polish_share must be above 0 and at most 100, not {config.polish_share}")
     if not 0 <= config.polish_quick_screen <= 10_000_000:
         raise EvobtError(f"polish_quick_screen must be from 0 (none) to 10000000, not {config.polish_quick_screen}")
+    if not 0 <= config.stop_patience <= 1000:
+        raise EvobtError(f"stop_patience must be from 0 (never stop early) to 1000, not {config.stop_patience}")
+    if config.stop_min_generations < 0:
+        raise EvobtError(f"stop_min_generations must be 0 or positive, not {config.stop_min_generations}")
     for name in ("select_episodes", "confirm_episodes", "polish_screen", "polish_check"):
         if not 1 <= getattr(config, name) <= 10_000_000:
             raise EvobtError(f"{name} must be from 1 to 10000000, not {getattr(config, name)}")

@@ -87,6 +87,10 @@ class Search(Protocol):
     def finished(self, state: SearchState) -> bool:
         ...
 
+    def stop_reason(self, state: SearchState) -> str:
+        """Why :meth:`finished` holds, for ``meta.json``."""
+        ...
+
     def conclude(
         self,
         state: SearchState,

@@ -36,7 +36,7 @@ from evobt.evaluate.workers import WorkerScorer, make_run_scorer
 from evobt.genome.tokens import FALLBACK, SEQUENCE, UP
 from evobt.gp.cache import FitnessCache
 from evobt.gp.config import EXECUTION_FIELDS, LearnConfig, load_config_file, make_config, same_run
-from evobt.gp.search import Conclusion, GenerationRecord, SearchState, stop_reason
+from evobt.gp.search import Conclusion, GenerationRecord, SearchState
 from evobt.gp.searches import make_search
 from evobt.learn import checkpoint
 from evobt.learn.files import atomic_write_text
@@ -314,7 +314,7 @@ class LearningSession:
             finished=_now(),
             wall_s=round(self._clock(), 3),
             search=self.search.name,
-            stop_reason="time limit reached" if timed_out else stop_reason(self.config, state),
+            stop_reason="time limit reached" if timed_out else self.search.stop_reason(state),
             episodes=state.cache.episodes + conclusion.extra_episodes,
         )
         if self.config.time_limit_s:

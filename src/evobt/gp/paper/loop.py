@@ -18,7 +18,7 @@ from evobt.gp.cache import BatchScorer, FitnessCache
 from evobt.gp.config import LearnConfig
 from evobt.gp.paper.selection import elites
 from evobt.gp.paper.variation import MAX_ATTEMPTS, make_operators, make_tournament, make_variation
-from evobt.gp.search import Clock, Conclusion, GenerationRecord, SearchState, reached_end
+from evobt.gp.search import Clock, Conclusion, GenerationRecord, SearchState, reached_end, stop_reason
 from evobt.rng import RandomStream, mix64
 
 GP_STREAM_SALT = 0x6E0_6E0
@@ -76,6 +76,9 @@ class Evolution:
 
     def finished(self, state: SearchState) -> bool:
         return reached_end(self.config, state)
+
+    def stop_reason(self, state: SearchState) -> str:
+        return stop_reason(self.config, state)
 
     def step(self, state: SearchState, clock: Clock) -> None:
         """Advance ``state`` by one generation."""

@@ -9,13 +9,11 @@ the count of restarts. Both go into checkpoints as plain data.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from evobt.genome.tokens import Tree
-
-IMPROVEMENT = 0.01
-"""The relative gain of an island's best settled tree that counts as progress (not noise)."""
+from evobt.gp.racing.stopping import IMPROVEMENT, Record
 
 
 @dataclass
@@ -48,11 +46,13 @@ class Island:
 
 @dataclass
 class Archipelago:
-    """The racing search's own state: its islands, the hall of fame, restarts so far."""
+    """The racing search's own state: its islands, the hall of fame, restarts so far, and
+    the record its stopping rule watches (:mod:`evobt.gp.racing.stopping`)."""
 
     islands: list[Island]
     hall: list[Tree]
     restarts: int
+    record: Record = field(default_factory=Record)
 
 
 def gains(value: float, best: float) -> bool:

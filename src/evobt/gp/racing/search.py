@@ -48,7 +48,8 @@ from evobt.gp.paper.variation import make_operators, make_tournament, make_varia
 from evobt.gp.racing.final_choice import FinalChoice
 from evobt.gp.racing.islands import Archipelago, Island, gains
 from evobt.gp.racing.newcomers import make_newcomers
-from evobt.gp.search import Clock, Conclusion, GenerationRecord, SearchState, reached_end
+from evobt.gp.racing.stopping import Record
+from evobt.gp.search import Clock, Conclusion, GenerationRecord, SearchState, reached_end, stop_reason
 from evobt.rng import RandomStream, mix64
 
 RACING_STREAM_SALT = 0x7AC1_0C5E
@@ -101,6 +102,7 @@ class RacingSearch:
             island.best = self._settled_best(island, cache)
         state = SearchState(0, rng, cache, [], islands[0].trees[0], 0.0, Archipelago(islands, [], 0))
         self._update_hall(state)
+        self._update_stopping_record(state)
         self._record(state, clock())
         return state
 
@@ -146,10 +148,34 @@ class RacingSearch:
                 self._restart(island, rng, cache, generation)
                 world.restarts += 1
         self._update_hall(state)
+        self._update_stopping_record(state)
         self._record(state, clock())
 
     def finished(self, state: SearchState) -> bool:
-        return reached_end(self.config, state)
+        return reached_end(self.config, state) or self._stalled(state)
+
+    def stop_reason(self, state: SearchState) -> str:
+        if not reached_end(self.config, state) and self._stalled(state):
+            return "best tree settled"
+        return stop_reason(self.config, state)
+
+    def _stalled(self, state: SearchState) -> bool:
+        world: Archipelago = state.extra
+        config = self.config
+        return world.record.stalled(
+            state.cache.episodes, state.generation, config.stop_patience, config.stop_min_generations
+        )
+
+    def _update_stopping_record(self, state: SearchState) -> None:
+        """Offer the stopping rule's record every hall tree that has run its whole race."""
+        if not self.config.stop_patience:
+            return
+        world: Archipelago = state.extra
+        cache = state.cache
+        for tree in world.hall:
+            if cache.counts[tree] >= self.max_count:
+                low, high = cache.interval(tree)
+                world.record.offer(cache.fitness(tree), (high - low) / 2, cache.episodes, state.generation)
 
     def _random_trees(self, rng: RandomStream, cache: FitnessCache, initial: Sequence[Tree] = ()) -> list[Tree]:
         """``initial``, then distinct random trees never scored before up to the population
@@ -277,20 +303,28 @@ class RacingSearch:
         world: Archipelago = state.extra
         low, high = state.cache.interval(state.best_tree)
         count = state.cache.counts[state.best_tree]
-        return (
+        text = (
             f"evolving {len(world.islands)} islands ({world.restarts} restarts)  best {state.best_fitness:.2f} "
             f"[{low:.2f}, {high:.2f}] on {count} ep"
         )
+        record, config = world.record, self.config
+        if config.stop_patience and record.mean > -math.inf:
+            until = record.stands_until(config.stop_patience, config.stop_min_generations)
+            text += f"  settled unless beaten by {until}"
+        return text
 
     # ----- checkpoints -----
 
     def save(self, state: SearchState) -> dict[str, Any]:
         world: Archipelago = state.extra
-        return {
+        saved = {
             "islands": [island.to_dict() for island in world.islands],
             "hall": [list(tree) for tree in world.hall],
             "restarts": world.restarts,
         }
+        if self.config.stop_patience:
+            saved["record"] = world.record.to_dict()
+        return saved
 
     def live_trees(self, state: SearchState) -> list[Tree]:
         world: Archipelago = state.extra
@@ -308,6 +342,7 @@ class RacingSearch:
             [Island.from_dict(item) for item in data["islands"]],
             [tuple(tree) for tree in data["hall"]],
             int(data["restarts"]),
+            Record.from_dict(data.get("record")),
         )
         state = SearchState(generation, rng, cache, [], world.islands[0].trees[0], 0.0, world)
         self._record(state, 0.0)
