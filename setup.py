@@ -4,7 +4,8 @@ The extension mirrors the Python engine's floating point operation by operation,
 is compiled without contraction into fused multiply-adds. It is optional: if it cannot
 be built, evobt installs anyway and the "auto" engine falls back to "reference". The
 compiled variation (the GP's offspring-making) is optional in the same way: without it
-the GP uses its Python definition, with the same results.
+the GP uses its Python definition, with the same results. So is the MuJoCo particle
+filter's ray casting, whose numpy definition gives the same ranges.
 """
 
 import hashlib
@@ -20,6 +21,7 @@ else:
 
 EVALUATOR_SOURCE = "src/evobt/fast/_pickplace.c"
 VARIATION_SOURCE = "src/evobt/fast/_variation.c"
+RAYCAST_SOURCE = "src/evobt/sims/mujoco/_raycast.c"
 
 
 def source_hash(source: str) -> str:
@@ -40,6 +42,13 @@ setup(
             "evobt.fast._variation",
             sources=[VARIATION_SOURCE],
             define_macros=[("SOURCE_SHA256", f'"{source_hash(VARIATION_SOURCE)}"')],
+            extra_compile_args=FLAGS,
+            optional=True,
+        ),
+        Extension(
+            "evobt.sims.mujoco._raycast",
+            sources=[RAYCAST_SOURCE],
+            define_macros=[("SOURCE_SHA256", f'"{source_hash(RAYCAST_SOURCE)}"')],
             extra_compile_args=FLAGS,
             optional=True,
         ),

@@ -35,7 +35,7 @@ NEAR_POSE_M = 0.2
 NEAR_YAW = 0.35
 SLIP_GRIP_N = 0.25
 SWEEP_SCANS = 16
-SCAN_EVERY = 10
+SWEEP_SCAN_S = 0.5
 LIFT_M = 0.1
 CLEAR_REACH_M = 0.15
 CLEAR_LIFT_M = 0.05
@@ -111,7 +111,7 @@ def localise(world: MujocoWorld, glare: bool) -> Controller:
     pf.start_global()
     sweep = []
     for scan_index in range(SWEEP_SCANS):
-        for _ in range(SCAN_EVERY):
+        for _ in periods(SWEEP_SCAN_S):
             world.robot.drive(0.0, TURN_RATE)
             yield
         ranges = world.scan()

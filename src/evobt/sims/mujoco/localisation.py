@@ -11,8 +11,11 @@ tracks with fewer particles; a run of poorly matching scans marks it lost.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from collections.abc import Sequence
+from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 
@@ -31,6 +34,32 @@ ARCHIVED_PER_SCAN = 30
 LOST_MATCH = 0.45
 
 
+def _inverse_directions(poses: np.ndarray, angles: np.ndarray, flat: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """1 / cos and 1 / sin of every ray's world heading, in single precision (never infinite)."""
+    heading = (poses[:, 2:3] + angles[None, :]).astype(np.float32)
+    if flat:
+        heading = heading.ravel()
+    cos, sin = np.cos(heading), np.sin(heading)
+    cos[np.abs(cos) < 1e-9] = 1e-9
+    sin[np.abs(sin) < 1e-9] = 1e-9
+    return 1.0 / cos, 1.0 / sin
+
+
+def _load_compiled() -> ModuleType | None:
+    """The compiled ray casting, unless it is missing or was built from other source (stale)."""
+    try:
+        from evobt.sims.mujoco import _raycast
+    except ImportError:
+        return None
+    source = Path(__file__).with_name("_raycast.c")
+    if source.exists() and _raycast.SOURCE_SHA256 != hashlib.sha256(source.read_bytes()).hexdigest():
+        return None
+    return _raycast
+
+
+_compiled = _load_compiled()
+
+
 def wrap(angle: np.ndarray | float) -> np.ndarray | float:
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
@@ -43,18 +72,30 @@ class RangeMap:
         self.high = np.array([[b.x + b.half_x, b.y + b.half_y] for b in boxes])
         self._low32 = self.low.astype(np.float32)
         self._high32 = self.high.astype(np.float32)
+        self._corners = tuple(
+            np.ascontiguousarray(corner) for corner in (*self._low32.T, *self._high32.T)
+        )
 
     def expected(self, poses: np.ndarray, angles: np.ndarray) -> np.ndarray:
         """Ranges (poses x rays) from each pose (x, y, yaw) along each robot-frame angle.
 
         Slab test of every ray against every box, in single precision for speed; a pose
-        inside a box reads 0.
+        inside a box reads 0. The compiled loops give the ranges of :meth:`numpy_ranges`
+        bit for bit; without them, that is used.
         """
-        heading = (poses[:, 2:3] + angles[None, :]).astype(np.float32)
-        cos, sin = np.cos(heading), np.sin(heading)
-        cos[np.abs(cos) < 1e-9] = 1e-9
-        sin[np.abs(sin) < 1e-9] = 1e-9
-        inv_x, inv_y = (1.0 / cos)[:, :, None], (1.0 / sin)[:, :, None]
+        if _compiled is None:
+            return self.numpy_ranges(poses, angles)
+        inv_x, inv_y = _inverse_directions(poses, angles)
+        out = np.empty(len(poses) * len(angles))
+        _compiled.ranges(
+            inv_x, inv_y, poses[:, 0].astype(np.float32), poses[:, 1].astype(np.float32),
+            *self._corners, MAX_RANGE_M, out,
+        )
+        return out.reshape(len(poses), len(angles))
+
+    def numpy_ranges(self, poses: np.ndarray, angles: np.ndarray) -> np.ndarray:
+        """The definition of :meth:`expected`, in numpy: every box in the innermost loop."""
+        inv_x, inv_y = (inverse[:, :, None] for inverse in _inverse_directions(poses, angles, flat=False))
         px = poses[:, 0, None, None].astype(np.float32)
         py = poses[:, 1, None, None].astype(np.float32)
         tx1, tx2 = (self._low32[:, 0] - px) * inv_x, (self._high32[:, 0] - px) * inv_x

@@ -80,9 +80,9 @@ def robot_body_xml() -> str:
 def robot_actuators_xml() -> str:
     grip = f'kp="300" dampratio="1" forcerange="-{GRIP_FORCE_N} {GRIP_FORCE_N}" ctrlrange="0 0.07"'
     return f"""<actuator>
-    <velocity name="base_x" joint="base_x" kv="4000" forcerange="-1500 1500"/>
-    <velocity name="base_y" joint="base_y" kv="4000" forcerange="-1500 1500"/>
-    <velocity name="base_yaw" joint="base_yaw" kv="600" forcerange="-400 400"/>
+    <velocity name="base_x" joint="base_x" kv="1000" forcerange="-1500 1500"/>
+    <velocity name="base_y" joint="base_y" kv="1000" forcerange="-1500 1500"/>
+    <velocity name="base_yaw" joint="base_yaw" kv="150" forcerange="-400 400"/>
     <position name="head_tilt" joint="head_tilt" kp="40" dampratio="1"/>
     <position name="arm_lift" joint="arm_lift" kp="3000" dampratio="1" forcerange="-300 300"/>
     <position name="arm_reach" joint="arm_reach" kp="1500" dampratio="1" forcerange="-150 150"/>

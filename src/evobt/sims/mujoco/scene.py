@@ -104,7 +104,7 @@ def _cube_body(index: int, spawn: tuple[float, float, float]) -> str:
     return (
         f'<body name="cube{index}" pos="{x} {y} {z}"><freejoint name="cube{index}"/>'
         f'<geom name="cube{index}" type="box" size="{s} {s} {s}" mass="{CUBE_MASS_KG}" rgba="{colours[index]}" '
-        f'group="{CUBE_GROUP}" contype="1" conaffinity="3" condim="4" friction="1 0.02 0.001"/></body>'
+        f'group="{CUBE_GROUP}" contype="1" conaffinity="7" condim="4" friction="1 0.02 0.001"/></body>'
     )
 
 
@@ -117,7 +117,7 @@ def build_mjcf(cube_spawns: list[int]) -> str:
     fx, fy = (ROOM_X[1] - ROOM_X[0]) / 2 + 0.5, (ROOM_Y[1] - ROOM_Y[0]) / 2 + 0.5
     return f"""<mujoco model="evobt_pickplace">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.005" integrator="implicitfast" cone="pyramidal" noslip_iterations="3"/>
+  <option timestep="0.01" integrator="implicitfast" cone="pyramidal" noslip_iterations="3"><flag sleep="enable"/></option>
   <visual><global offwidth="640" offheight="480"/><quality shadowsize="1024"/></visual>
   <default><geom contype="1" conaffinity="1" friction="1 0.02 0.001"/></default>
   <asset>
@@ -127,7 +127,8 @@ def build_mjcf(cube_spawns: list[int]) -> str:
   <worldbody>
     <light pos="0 -2.5 12" dir="0 0 -1" directional="true" diffuse="0.7 0.7 0.7" castshadow="false"/>
     <light pos="0 -12 6" dir="0 0.6 -1" diffuse="0.35 0.35 0.35" castshadow="false"/>
-    <geom name="floor" type="plane" pos="{cx} {cy} 0" size="{fx} {fy} 0.1" material="floor" group="{STATIC_GROUP}"/>
+    <geom name="floor" type="plane" pos="{cx} {cy} 0" size="{fx} {fy} 0.1" material="floor" group="{STATIC_GROUP}"
+          contype="4" conaffinity="4"/>
     {statics}
     <geom name="goal_mark" type="cylinder" pos="{gx} {gy} {TABLE_TOP_M + 0.0005}" size="0.05 0.0005"
           rgba="1 0.85 0 1" contype="0" conaffinity="0" group="{CUBE_GROUP}"/>

@@ -23,7 +23,7 @@ from evobt.sims.mujoco.scene import CUBE_HALF_M, LAYOUT, TABLE_TOP_M, build_mjcf
 from evobt.tasks.pickplace import world
 from evobt.tasks.pickplace.faults import FaultLevel
 
-CONTROL_DT = 0.05
+CONTROL_DT = 0.1
 SCAN_PERIOD_S = 0.5
 RANGE_NOISE_M = 0.02
 GOAL_TOLERANCE_M = 0.12
@@ -42,6 +42,7 @@ class MujocoWorld:
         self.faults = FaultInjector(faults, stream)
         self.cubes = [int(self.model.body(f"cube{k}").id) for k in range(len(cube_spawns))]
         self.cube_geoms = [int(self.model.geom(f"cube{k}").id) for k in range(len(cube_spawns))]
+        self._cube_index = {geom: cube for cube, geom in enumerate(self.cube_geoms)}
         sx, sy = world.POSES[world.SPAWN]
         self.robot.set_pose(sx, sy, pose_yaw(world.SPAWN))
         self.data.qpos[self.robot.qpos["arm_lift"]] = STRETCHED.lift
@@ -115,10 +116,10 @@ class MujocoWorld:
         """The cube both finger pads touch, if any."""
         left, right = self.robot.pads
         touching: dict[int, set[int]] = {}
-        for contact in self.data.contact[: self.data.ncon]:
-            for pad, other in ((contact.geom1, contact.geom2), (contact.geom2, contact.geom1)):
-                if pad in (left, right) and other in self.cube_geoms:
-                    touching.setdefault(self.cube_geoms.index(other), set()).add(pad)
+        for first, second in self.data.contact.geom.tolist():
+            for pad, other in ((first, second), (second, first)):
+                if (pad == left or pad == right) and other in self._cube_index:
+                    touching.setdefault(self._cube_index[other], set()).add(pad)
         for cube, pads in touching.items():
             if len(pads) == 2:
                 return cube
