@@ -78,9 +78,9 @@ def run(args: argparse.Namespace) -> int:
     results = evaluate_many(
         trees,
         task=task if not pickplace else "pickplace",
-        scenario=args.scenario or 1,
+        scenario=args.scenario or 1 if pickplace else 1,  # another task took its scenario and delta when made
         faults=args.faults,
-        delta=args.delta or 0.0,
+        delta=args.delta or 0.0 if pickplace else 0.0,
         episodes=args.episodes,
         seed=args.seed,
         engine=get_evaluator(args.engine) if pickplace else args.engine,

@@ -48,23 +48,24 @@ def non_negative_number(text: str) -> float:
 def add_task_options(parser: argparse.ArgumentParser) -> None:
     """--task, and the pick-and-place options (left None when not given, so that another task can refuse them)."""
     parser.add_argument(
-        "--task", default="pickplace", help="pickplace (default), bricks, bricks-clutter, or package.module:NAME"
+        "--task", default="pickplace", help="pickplace (default), bricks, bricks-clutter, mujoco, or package.module:NAME"
     )
-    parser.add_argument("--scenario", type=int, choices=(1, 2, 3), help="pickplace scenario (default 1)")
+    parser.add_argument("--scenario", type=int, choices=(1, 2, 3), help="pickplace and mujoco scenario (default 1)")
     parser.add_argument(
         "--faults",
         help=f"fault level (pickplace: {', '.join(FAULT_LEVELS)}; default deterministic; other tasks: their default)",
     )
-    parser.add_argument("--delta", type=non_negative_number, help="pickplace: weight of the failure sum (default 0)")
+    parser.add_argument(
+        "--delta", type=non_negative_number, help="pickplace and mujoco: weight of the failure sum (default 0)"
+    )
 
 
 def task_from_options(args: argparse.Namespace) -> Task:
-    """The task of --task, with --scenario and --delta for pickplace (refused for any other)."""
+    """The task of --task, with --scenario and --delta for the tasks that take them (pickplace, mujoco)."""
     if args.task == "pickplace":
         return PickPlaceTask(args.scenario or 1, args.delta or 0.0)
-    if args.scenario is not None or args.delta is not None:
-        raise EvobtError("--scenario and --delta are options of the pickplace task only")
-    return load_task(args.task)
+    given = {name: value for name, value in (("scenario", args.scenario), ("delta", args.delta)) if value is not None}
+    return load_task(args.task, **given)
 
 
 def add_seed_option(parser: argparse.ArgumentParser, default: int = 0) -> None:

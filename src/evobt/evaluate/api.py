@@ -18,7 +18,7 @@ from evobt.tasks.pickplace.behaviors import VOCABULARY
 from evobt.tasks.pickplace.faults import FaultLevel
 from evobt.tasks.pickplace.settings import PickPlaceSettings
 from evobt.tasks.pickplace.task import PickPlaceTask
-from evobt.tasks.registry import load_task
+from evobt.tasks.registry import load_task, scenario_options
 
 MAX_EPISODES = 10_000_000
 
@@ -114,15 +114,18 @@ def evaluate_many(
 
     ``task`` is a name (``pickplace``, ``bricks``, ``package.module:NAME``) or a task
     object. ``faults`` defaults to ``deterministic`` on pick-and-place and to the task's
-    ``default_faults`` otherwise; ``scenario``, ``delta`` and ``engine`` are options of
-    pick-and-place only.
+    ``default_faults`` otherwise; ``scenario`` and ``delta`` go to the tasks that take them
+    (``pickplace``, ``mujoco``), ``engine`` is an option of pick-and-place only.
     """
     if isinstance(task, PickPlaceTask):
         scenario, delta, task = task.scenario, task.delta, "pickplace"
     if task != "pickplace":
-        task_object = load_task(task) if isinstance(task, str) else task
-        if scenario != 1 or delta != 0:
-            raise EvobtError("scenario and delta are options of the pickplace task only")
+        if isinstance(task, str):
+            task_object = load_task(task, **scenario_options(scenario, delta))
+        elif scenario != 1 or delta != 0:
+            raise EvobtError("scenario and delta are options of tasks made by name (pickplace, mujoco), not of a task object")
+        else:
+            task_object = task
         if engine not in ("auto", "reference"):
             raise EvobtError(f"engine {engine!r} scores the pickplace task only; other tasks score their own episodes")
         return _evaluate_task(task_object, trees, faults, episodes, seed)

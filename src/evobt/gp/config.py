@@ -28,7 +28,7 @@ from evobt.gp.presets import DEFAULT_PRESET, OFFERED_PRESETS, PRESETS
 from evobt.rng import MAX_SEED
 from evobt.tasks.base import Task, noise_free
 from evobt.tasks.pickplace.task import PickPlaceTask
-from evobt.tasks.registry import load_task
+from evobt.tasks.registry import load_task, scenario_options
 from evobt.version import __version__
 
 SEARCH_NAMES = ("racing", "paper-gp")
@@ -125,9 +125,7 @@ class LearnConfig:
         """The task object this configuration learns for."""
         if self.task == "pickplace":
             return _pickplace(self.scenario, self.delta)
-        if self.scenario != 1 or self.delta != 0:
-            raise EvobtError("scenario and delta are options of the pickplace task only")
-        return _load(self.task)
+        return _load(self.task, **scenario_options(self.scenario, self.delta))
 
     @property
     def reevaluates(self) -> bool:
@@ -202,8 +200,8 @@ def _pickplace(scenario: object, delta: object) -> Task:
 
 
 @functools.cache
-def _load(spec: str) -> Task:
-    return load_task(spec)
+def _load(spec: str, **options: Any) -> Task:
+    return load_task(spec, **options)
 
 
 def _check(config: LearnConfig, task: Task) -> None:

@@ -1,14 +1,15 @@
-"""Finding a task by name: ``pickplace``, ``bricks``, ``bricks-clutter``, or ``package.module:NAME``
-of a user.
+"""Finding a task by name: ``pickplace``, ``bricks``, ``bricks-clutter``, ``mujoco``, or
+``package.module:NAME`` of a user.
 
 ``NAME`` may be a Task object, a Task class, or a function returning a Task; it is
-called with no arguments. A user's task is checked with :func:`evobt.check_task` unless
+called with the options given (a scenario, say), or with none. A user's task is checked with :func:`evobt.check_task` unless
 asked not to, and every problem is a one-line :class:`EvobtError`.
 """
 
 from __future__ import annotations
 
 import importlib
+import inspect
 import sys
 from typing import Any
 
@@ -19,7 +20,9 @@ BUILT_IN = {
     "pickplace": "evobt.tasks.pickplace.task:PickPlaceTask",
     "bricks": "evobt.tasks.bricks:BricksTask",
     "bricks-clutter": "evobt.tasks.bricks:ClutteredBricksTask",
+    "mujoco": "evobt.sims.mujoco.task:MujocoTask",
 }
+"""By module path, so that a task of a higher layer (MuJoCo, under ``sims``) is named here without an import."""
 
 
 def _one_line(exc: BaseException) -> str:
@@ -56,6 +59,26 @@ def check_problems_message(spec: str, problems: list[str]) -> str:
     return f"task {spec!r} failed its check ({count}): {shown}" + (f"; and {more} more" if more > 0 else "")
 
 
+def _takes(maker: Any, option: str) -> bool:
+    """Whether the task's class or function has a parameter ``option`` (or takes any keyword)."""
+    try:
+        parameters = inspect.signature(maker).parameters.values()
+    except (TypeError, ValueError):
+        return True
+    return any(p.name == option or p.kind is p.VAR_KEYWORD for p in parameters)
+
+
+def scenario_options(scenario: int | None, delta: float | None) -> dict[str, Any]:
+    """The pick-and-place options for a task made by name: those given and not at their defaults
+    (scenario 1, delta 0), so that a task without them is refused only when they matter."""
+    options: dict[str, Any] = {}
+    if scenario is not None and scenario != 1:
+        options["scenario"] = scenario
+    if delta is not None and delta != 0:
+        options["delta"] = delta
+    return options
+
+
 def load_task(spec: str, *, check: bool = True, **options: Any) -> Task:
     """The task named ``spec``; ``options`` go to built-in task constructors.
 
@@ -66,6 +89,9 @@ def load_task(spec: str, *, check: bool = True, **options: Any) -> Task:
         raise EvobtError(f"a task is named by a string such as 'package.module:NAME', not {spec!r}")
     target = _import(BUILT_IN.get(spec, spec))
     if isinstance(target, type) or callable(target) and not isinstance(target, Task):
+        refused = [name for name in options if not _takes(target, name)]
+        if refused:
+            raise EvobtError(f"task {spec!r} takes no {' or '.join(refused)}")
         try:
             task = target(**options)
         except EvobtError:

@@ -36,11 +36,15 @@ class FaultInjector:
         self.level = level
         self.stream = stream
         self.injected: list[str] = []
+        self.failure_sum = 0.0
+        """The probabilities of the injected faults, added up as the state machine adds them
+        (what the fitness weighs by delta)."""
 
     def _draw(self, probability: float, name: str) -> bool:
         happens = self.stream.random() < probability
         if happens:
             self.injected.append(name)
+            self.failure_sum += probability
         return happens
 
     def localise(self) -> bool:
@@ -59,10 +63,13 @@ class FaultInjector:
         lost = self.level.lost
         if p < drop * lost:
             faults = MoveFaults(True, True)
+            self.failure_sum += drop * lost
         elif p - drop * lost < (1.0 - lost) * drop:
             faults = MoveFaults(True, False)
+            self.failure_sum += (1.0 - lost) * drop
         elif p - drop < lost * (1.0 - drop):
             faults = MoveFaults(False, True)
+            self.failure_sum += lost * (1.0 - drop)
         else:
             faults = MoveFaults(False, False)
         if faults.drop:
