@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 
 import pytest
@@ -41,6 +42,11 @@ def test_quick_bench_prints_the_table_and_writes_the_results_file(
     assert "| measurement (scenario 1) | deterministic | stoch3 |" in text
     assert "generations/s of a learning run" in text
     assert "8 random valid trees" in text
+    mujoco_row = next(line for line in text.splitlines() if line.startswith("| `evobt evaluate --task mujoco` process"))
+    assert "Fig. 1, 1 episodes" in mujoco_row
+    if importlib.util.find_spec("mujoco") is not None:
+        rates = [float(cell.split()[0]) for cell in mujoco_row.strip("| ").split(" | ")[1:]]
+        assert len(rates) == 2 and all(rate > 0 for rate in rates)
 
 
 def test_the_full_plan_times_the_default_search_and_reports_it(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from evobt import __version__
 from evobt.bench import machine
+from evobt.bench.mujoco import mujoco_rows
 from evobt.bench.run import ENGINES, LEVELS, Results
 
 # The authors' code on this kind of machine (issue 4): quoted, not measured by evobt.
@@ -78,6 +79,7 @@ def rows(results: Results) -> list[tuple[str, ...]]:
                 *(f"{results.default_search_s.get(level, 0.0):.1f}" for level in LEVELS),
             )
         )
+    table.extend(mujoco_rows(results.mujoco, results.plan.mujoco_episodes))
     return table
 
 
@@ -133,6 +135,9 @@ def markdown(results: Results, command: str) -> str:
         "present, is a whole process with its run folder and final evaluation. The default-search row, when "
         "present, is one whole `evobt learn --faults F --seed 1` process with every default (the racing search, "
         "its final choice and polishing included), the run the 30 s aimed at for scenario 1 is about.",
+        f"- MuJoCo: whole `evobt evaluate --task mujoco --faults F --episodes {plan.mujoco_episodes} --json` "
+        f"processes on the Fig. 1 tree (physics episodes, MuJoCo's import included); median of "
+        f"{plan.mujoco_repeats}.",
         "",
     ]
     return "\n".join(lines)

@@ -6,6 +6,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from evobt.bench import measure
+from evobt.bench.mujoco import mujoco_installed, mujoco_timing
 from evobt.bench.trees import STANDARD_COUNT, STANDARD_SEED, standard_trees
 from evobt.tasks.pickplace.settings import PickPlaceSettings
 
@@ -25,6 +26,8 @@ class Plan:
     learn_process: bool = True
     default_search: bool = True
     repeats: int = measure.REPEATS
+    mujoco_episodes: int = 10
+    mujoco_repeats: int = 3
 
     @classmethod
     def quick(cls, trees: int = 200, generations: int = 300) -> Plan:
@@ -36,6 +39,8 @@ class Plan:
             generations=generations,
             learn_process=False,
             default_search=False,
+            mujoco_episodes=1,
+            mujoco_repeats=1,
         )
 
 
@@ -50,6 +55,7 @@ class Results:
     learning: list[measure.LearningTiming] = field(default_factory=list)
     learn_process_s: dict[str, float] = field(default_factory=dict)
     default_search_s: dict[str, float] = field(default_factory=dict)
+    mujoco: dict[str, measure.Timing] = field(default_factory=dict)
     tree_count: int = 0
     process_engine: str = "fast"
     process_episodes: int = 0
@@ -90,6 +96,10 @@ def run_benchmark(plan: Plan, progress: Callable[[str], None] = lambda _: None) 
         results.learning.append(timing)
         if plan.learn_process and not timing.skipped:
             results.learn_process_s[level] = measure.learn_process_seconds(level, plan.generations, "auto")
+    if mujoco_installed():
+        for level in LEVELS:
+            progress(f"mujoco {level}")
+            results.mujoco[level] = mujoco_timing(level, plan.mujoco_episodes, plan.mujoco_repeats)
     if plan.default_search:
         for level in LEVELS:
             progress(f"default search {level}")
