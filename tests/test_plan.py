@@ -382,7 +382,7 @@ def test_plan_prints_a_tree_or_json() -> None:
      "no action in pool 'scenario1-high-noise' makes 'table1_visited?' true"),
     (("--goal", "localised?"), "goal 'localised?' is not in pool 'scenario1'"),
     (("--task", "cup:Cup"), "cannot import task module 'cup'"),
-    (("--task", "bricks", "--scenario", "2"), "--scenario and --delta are options of the pickplace task only"),
+    (("--task", "bricks", "--scenario", "2"), "task 'bricks' takes no scenario"),
 ])
 def test_plan_errors_are_one_line_and_exit_2(args: tuple[str, ...], problem: str, tmp_path: Path) -> None:
     result = evobt_cli("plan", *args, cwd=tmp_path)

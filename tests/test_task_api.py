@@ -334,7 +334,7 @@ def test_evaluate_a_task_object() -> None:
                              for k in range(200)]
     with pytest.raises(EvobtError, match="unknown fault level 'stoch3' of task door"):
         evobt.evaluate(SOLVED, task=task, faults="stoch3")
-    with pytest.raises(EvobtError, match="options of the pickplace task only"):
+    with pytest.raises(EvobtError, match="scenario and delta go to a task made by name"):
         evobt.evaluate(SOLVED, task=task, scenario=2)
 
 

@@ -139,3 +139,20 @@ def test_a_table_counts_as_visited_only_after_the_pick_attempt() -> None:
     assert w.task_done()
     assert w.visited == [True, True, False]
     assert w.failures == {"pick": 1}
+
+
+def test_compiled_ray_casting_gives_the_numpy_ranges_bit_for_bit() -> None:
+    """Poses all over the room (some inside boxes, some looking along an axis), as the filter casts them."""
+    import numpy as np
+
+    from evobt.sims.mujoco import localisation
+    from evobt.sims.mujoco.scene import LAYOUT
+
+    assert localisation._compiled is not None, "the compiled ray casting was not built"
+    rng = np.random.default_rng(5)
+    poses = np.column_stack((rng.uniform(-5.6, 5.6, 700), rng.uniform(-13.6, 8.6, 700), rng.uniform(-4, 4, 700)))
+    poses[:100, 2] = np.pi / 2
+    ranges = localisation.RangeMap(LAYOUT)
+    compiled = ranges.expected(poses, localisation.SCAN_ANGLES)
+    assert np.array_equal(compiled, ranges.numpy_ranges(poses, localisation.SCAN_ANGLES))
+    assert (compiled == 0).any() and (compiled == localisation.MAX_RANGE_M).any()

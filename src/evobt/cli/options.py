@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import math
 
-from evobt.errors import EvobtError
 from evobt.gp.presets import OFFERED_PRESETS, PRESETS
 from evobt.rng import MAX_SEED
 from evobt.tasks.base import Task
@@ -48,7 +47,9 @@ def non_negative_number(text: str) -> float:
 def add_task_options(parser: argparse.ArgumentParser) -> None:
     """--task, and the pick-and-place options (left None when not given, so that another task can refuse them)."""
     parser.add_argument(
-        "--task", default="pickplace", help="pickplace (default), bricks, bricks-clutter, mujoco, or package.module:NAME"
+        "--task",
+        default="pickplace",
+        help="pickplace (default), bricks, bricks-clutter, mujoco, or package.module:NAME",
     )
     parser.add_argument("--scenario", type=int, choices=(1, 2, 3), help="pickplace and mujoco scenario (default 1)")
     parser.add_argument(

@@ -123,7 +123,7 @@ def evaluate_many(
         if isinstance(task, str):
             task_object = load_task(task, **scenario_options(scenario, delta))
         elif scenario != 1 or delta != 0:
-            raise EvobtError("scenario and delta are options of tasks made by name (pickplace, mujoco), not of a task object")
+            raise EvobtError("scenario and delta go to a task made by name (pickplace, mujoco), not to an object")
         else:
             task_object = task
         if engine not in ("auto", "reference"):

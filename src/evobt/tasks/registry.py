@@ -2,8 +2,9 @@
 ``package.module:NAME`` of a user.
 
 ``NAME`` may be a Task object, a Task class, or a function returning a Task; it is
-called with the options given (a scenario, say), or with none. A user's task is checked with :func:`evobt.check_task` unless
-asked not to, and every problem is a one-line :class:`EvobtError`.
+called with the options given (a scenario, say), or with none. A user's task is checked
+with :func:`evobt.check_task` unless asked not to, and every problem is a one-line
+:class:`EvobtError`.
 """
 
 from __future__ import annotations

@@ -31,7 +31,10 @@ def goal_distances(w: MujocoWorld) -> list[float]:
     return distances
 
 
-def episode_cost(w: MujocoWorld, length: int, delta: float, weights: CostWeights = CostWeights()) -> float:
+PAPER_WEIGHTS = CostWeights()
+
+
+def episode_cost(w: MujocoWorld, length: int, delta: float, weights: CostWeights = PAPER_WEIGHTS) -> float:
     """Cost of an episode's final physical state; ``delta`` weighs the sum of injected failure probabilities."""
     distances = goal_distances(w)
     goal_distance = sum(distances)

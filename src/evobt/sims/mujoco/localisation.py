@@ -52,7 +52,7 @@ def _load_compiled() -> ModuleType | None:
     except ImportError:
         return None
     source = Path(__file__).with_name("_raycast.c")
-    if source.exists() and _raycast.SOURCE_SHA256 != hashlib.sha256(source.read_bytes()).hexdigest():
+    if source.exists() and hashlib.sha256(source.read_bytes()).hexdigest() != _raycast.SOURCE_SHA256:
         return None
     return _raycast
 

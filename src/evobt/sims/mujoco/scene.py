@@ -117,7 +117,9 @@ def build_mjcf(cube_spawns: list[int]) -> str:
     fx, fy = (ROOM_X[1] - ROOM_X[0]) / 2 + 0.5, (ROOM_Y[1] - ROOM_Y[0]) / 2 + 0.5
     return f"""<mujoco model="evobt_pickplace">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.01" integrator="implicitfast" cone="pyramidal" noslip_iterations="3"><flag sleep="enable"/></option>
+  <option timestep="0.01" integrator="implicitfast" cone="pyramidal" noslip_iterations="3">
+    <flag sleep="enable"/>
+  </option>
   <visual><global offwidth="640" offheight="480"/><quality shadowsize="1024"/></visual>
   <default><geom contype="1" conaffinity="1" friction="1 0.02 0.001"/></default>
   <asset>

@@ -118,7 +118,7 @@ class MujocoWorld:
         touching: dict[int, set[int]] = {}
         for first, second in self.data.contact.geom.tolist():
             for pad, other in ((first, second), (second, first)):
-                if (pad == left or pad == right) and other in self._cube_index:
+                if pad in (left, right) and other in self._cube_index:
                     touching.setdefault(self._cube_index[other], set()).add(pad)
         for cube, pads in touching.items():
             if len(pads) == 2:
