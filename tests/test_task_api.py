@@ -386,7 +386,7 @@ def test_evaluate_a_user_task_on_the_command_line(user_folder: Path) -> None:
     assert_user_error(evobt_cli("evaluate", "--task", "door_task:DoorTask", SOLVED, "--faults", "stoch3",
                                 cwd=user_folder), "unknown fault level 'stoch3' of task door")
     assert_user_error(evobt_cli("evaluate", "--task", "door_task:DoorTask", SOLVED, "--delta", "1",
-                                cwd=user_folder), "pickplace task only")
+                                cwd=user_folder), "takes no delta")
 
 
 def test_experiment_faults_compares_every_level_of_a_user_task(user_folder: Path) -> None:
