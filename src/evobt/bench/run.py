@@ -6,6 +6,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from evobt.bench import measure
+from evobt.bench.mujoco import mujoco_installed, mujoco_timing
 from evobt.bench.sections import Section
 from evobt.bench.trees import STANDARD_COUNT, STANDARD_SEED, standard_trees
 from evobt.bench.workers import worker_section
@@ -29,6 +30,8 @@ class Plan:
     worker_budget: int = 60_000
     """Episodes of each whole run of a Python task on 1 and 2 workers and on Ray (0: none)."""
     repeats: int = measure.REPEATS
+    mujoco_episodes: int = 10
+    mujoco_repeats: int = 3
 
     @classmethod
     def quick(cls, trees: int = 200, generations: int = 300) -> Plan:
@@ -41,6 +44,8 @@ class Plan:
             learn_process=False,
             default_search=False,
             worker_budget=0,
+            mujoco_episodes=1,
+            mujoco_repeats=1,
         )
 
 
@@ -55,6 +60,7 @@ class Results:
     learning: list[measure.LearningTiming] = field(default_factory=list)
     learn_process_s: dict[str, float] = field(default_factory=dict)
     default_search_s: dict[str, float] = field(default_factory=dict)
+    mujoco: dict[str, measure.Timing] = field(default_factory=dict)
     sections: list[Section] = field(default_factory=list)
     """Tables of their own, after the main one."""
     tree_count: int = 0
@@ -97,6 +103,10 @@ def run_benchmark(plan: Plan, progress: Callable[[str], None] = lambda _: None) 
         results.learning.append(timing)
         if plan.learn_process and not timing.skipped:
             results.learn_process_s[level] = measure.learn_process_seconds(level, plan.generations, "auto")
+    if mujoco_installed():
+        for level in LEVELS:
+            progress(f"mujoco {level}")
+            results.mujoco[level] = mujoco_timing(level, plan.mujoco_episodes, plan.mujoco_repeats)
     if plan.default_search:
         for level in LEVELS:
             progress(f"default search {level}")
