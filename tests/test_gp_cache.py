@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from evobt.gp.cache import FitnessCache
 from evobt.rng import RandomStream
 
@@ -82,5 +84,39 @@ def test_restored_entries_and_scored_genomes_give_the_same_cache() -> None:
     copy = FitnessCache(RecordingScorer(), reevaluate=True)
     copy.restore_scored([A, B, ("tuck",)])
     copy.restore_entries([(A, *cache.entry(A)), (B, 1, 0.0, 0.0), (B, *cache.entry(B))])
-    assert (copy.counts, copy.sums, copy.squares) == ({**cache.counts, ("tuck",): 1}, cache.sums, cache.squares)
+    assert (copy.counts, copy.sums, copy.squares) == (cache.counts, cache.sums, cache.squares)
     assert copy.fitness(A) == cache.fitness(A) and copy.interval(B) == cache.interval(B)
+    assert ("tuck",) in copy.scored and A in copy.scored and ("up",) not in copy.scored
+    with pytest.raises(KeyError):
+        copy.fitness(("tuck",))  # only that it was scored is kept
+
+
+def test_forgotten_genomes_stay_scored_and_only_the_kept_keep_their_entries() -> None:
+    cache = FitnessCache(RecordingScorer(), reevaluate=False)
+    genomes = [("localise",) * n for n in range(1, 30)]
+    for genome in genomes:
+        cache.request(genome, RandomStream(0))
+    cache.resolve()
+    assert cache.scored is cache.counts  # nothing forgotten: the plain dict, the fastest lookup
+    kept = genomes[:3]
+    assert cache.forget(set(kept)) == len(genomes) - 3
+    assert set(cache.counts) == set(kept) == set(cache.sums) == set(cache.squares)
+    assert all(genome in cache.scored for genome in genomes) and len(cache.scored) == len(genomes)
+    assert ("tuck",) not in cache.scored
+
+
+def test_a_fingerprint_is_the_same_in_every_process() -> None:
+    import os
+    import subprocess
+    import sys
+
+    from evobt.gp.cache import fingerprint
+
+    code = "from evobt.gp.cache import fingerprint; print(fingerprint(('f(', 'have_block?', 'pick', ')')))"
+    seen = {
+        subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                       env={**os.environ, "PYTHONHASHSEED": seed}).stdout.strip()
+        for seed in ("1", "2")
+    }
+    assert seen == {str(fingerprint(("f(", "have_block?", "pick", ")")))}
+    assert fingerprint(("pick",)) != fingerprint(("place",)) and 0 <= fingerprint(("pick",)) < 2**60

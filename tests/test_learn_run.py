@@ -396,3 +396,27 @@ def test_bad_execution_values_are_refused(values: dict[str, object], message: st
 
     with pytest.raises(EvobtError, match=__import__("re").escape(message)):
         make_config({"faults": "deterministic", **values})
+
+
+def test_a_run_that_forgets_the_genomes_that_left_its_search_is_the_same_run(
+    reference_run: Path, small: dict[str, object], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """With the cache cut to its live genomes every generation, the run does not change: the
+    search refuses forgotten genomes as before and never reads anything else of them."""
+    import evobt.learn.session as session
+
+    monkeypatch.setattr(session, "ENTRIES_KEPT", 100)
+    forgotten: list[int] = []
+    original = session.FitnessCache.forget
+
+    def counting(self: session.FitnessCache, keep: object) -> int:
+        gone = original(self, keep)  # type: ignore[arg-type]
+        forgotten.append(gone)
+        return gone
+
+    monkeypatch.setattr(session.FitnessCache, "forget", counting)
+    learn(make_config(small), tmp_path / "forgetful", quiet=True)
+    assert comparable(tmp_path / "forgetful") == comparable(reference_run)
+    if small["preset"] != "paper":  # the paper's GP with fresh offspring forgets all but its population
+        assert sum(forgotten) > 1000
+    assert forgotten

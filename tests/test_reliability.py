@@ -115,7 +115,10 @@ def test_a_full_disk_is_a_one_line_error_and_the_last_checkpoint_survives(tmp_pa
     assert result.stderr.startswith("error: cannot write") and len(result.stderr.strip().splitlines()) == 1
     code, stderr = run_cli("learn", "--resume", str(folder), "--quiet")
     assert code == 0, stderr
-    assert len((folder / "log.csv").read_text().splitlines()) == 401
+    uninterrupted = tmp_path / "uninterrupted"
+    assert run_cli("learn", "--faults", "deterministic", "--generations", "400", "--out", str(uninterrupted),
+                   "--quiet")[0] == 0
+    assert (folder / "log.csv").read_text().count("\n") == (uninterrupted / "log.csv").read_text().count("\n") > 200
 
 
 def _children(pid: int) -> list[int]:

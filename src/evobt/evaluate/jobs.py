@@ -34,23 +34,27 @@ class ScoringJob:
     task_bytes: bytes | None
     faults: str
     engine: str
+    task_options: tuple[tuple[str, Any], ...] = ()
+    """What the task is made with when made by name (a scenario, say)."""
 
     @classmethod
-    def of(cls, task: Task, task_name: str, faults: str, engine: str) -> ScoringJob:
+    def of(
+        cls, task: Task, task_name: str, faults: str, engine: str, options: dict[str, Any] | None = None
+    ) -> ScoringJob:
         try:
             data: bytes | None = pickle.dumps(task)
         except Exception:  # a lambda or an open file among its attributes: workers import it by name
             data = None
         if data is None and ":" not in task_name:
             raise EvobtError(f"task {task_name!r} cannot reach worker processes: it cannot be pickled")
-        return cls(task_name, data, faults, engine)
+        return cls(task_name, data, faults, engine, tuple(sorted((options or {}).items())))
 
     def load_task(self) -> Task:
         if self.task_bytes is not None:
             return pickle.loads(self.task_bytes)
         from evobt.tasks.registry import load_task
 
-        return load_task(self.task_name, check=False)
+        return load_task(self.task_name, check=False, **dict(self.task_options))
 
     def scorer(self, task: Task, seed: int) -> BatchScorer:
         return make_task_scorer(task, self.faults, seed, self.engine)

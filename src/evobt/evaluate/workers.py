@@ -35,6 +35,7 @@ from evobt.genome.tokens import Tree
 from evobt.gp.cache import BatchScorer
 from evobt.gp.config import EXECUTORS, LearnConfig
 from evobt.tasks.base import Task
+from evobt.tasks.registry import scenario_options
 
 MIN_PARALLEL_SECONDS = 0.02
 """A batch goes to the workers only when one process would take longer than this."""
@@ -147,7 +148,7 @@ def make_run_scorer(config: LearnConfig, task: Task, engine: str = "auto") -> Ba
     workers = config.workers or available_cores()
     if config.executor == "local" and workers < 2:
         return local
-    job = ScoringJob.of(task, config.task, config.faults, engine)
+    job = ScoringJob.of(task, config.task, config.faults, engine, scenario_options(config.scenario, config.delta))
     return WorkerScorer(local, config.seed, Workers(job, workers, config.executor, config.ray_address))
 
 

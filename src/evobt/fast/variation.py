@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import hashlib
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Sequence
 from pathlib import Path
 
 from evobt.fast import _variation as _c
@@ -82,7 +82,7 @@ class CompiledVariation:
         self._c = _compiled(config, self._python.operators)
 
     def offspring(
-        self, population: list[Tree], fitness: Sequence[float], rng: RandomStream, scored: Mapping[Tree, int] | None
+        self, population: list[Tree], fitness: Sequence[float], rng: RandomStream, scored: Collection[Tree] | None
     ) -> tuple[list[Tree], list[Tree]]:
         made = self._c.offspring(population if type(population) is list else list(population), fitness, rng, scored)
         if made is None:
@@ -104,7 +104,7 @@ class CompiledNewcomers:
         count: int,
         brood: list[Tree],
         rng: RandomStream,
-        scored: Mapping[Tree, int],
+        scored: Collection[Tree],
     ) -> list[Tree]:
         if not count:
             return []
@@ -114,7 +114,7 @@ class CompiledNewcomers:
         return made
 
     def random_trees(
-        self, initial: Sequence[Tree], total: int, length: int, rng: RandomStream, scored: Mapping[Tree, int]
+        self, initial: Sequence[Tree], total: int, length: int, rng: RandomStream, scored: Collection[Tree]
     ) -> list[Tree]:
         made = self._c.random_trees(list(initial), total, length, rng, scored)
         if made is None:

@@ -13,12 +13,22 @@ A checkpoint saves the whole entries (count, sum, sum of squares) of the genomes
 search still holds and, for the others, often only that they were scored (see
 :mod:`evobt.learn.checkpoint`); :meth:`restore_scored` and :meth:`restore_entries` put
 them back.
+
+Memory: a search refuses offspring it has scored before, so it must know every genome it
+ever scored, some millions in a long run. Of a genome that has left the search and cannot
+come back, only that it was scored matters; :meth:`FitnessCache.forget` keeps just a
+60-bit fingerprint of it (about 70 bytes where a whole entry takes about 350), and
+:attr:`FitnessCache.scored` answers for both kinds. The fingerprint is the same in every
+process, so a run forgets, resumes and refuses alike anywhere; two genomes would share
+one with a chance of about one in a million in a run of fifty million episodes, and then
+one novel genome would be refused as if scored, in every process alike.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Collection, Iterable, Sequence
 
 from evobt.genome.tokens import Tree
 from evobt.gp.compiled import compiled_module
@@ -26,6 +36,31 @@ from evobt.rng import RandomStream
 from evobt.stats import Z95
 
 BatchScorer = Callable[[Sequence[Tree], Sequence[int]], tuple[Sequence[float], Sequence[bool]]]
+
+
+ENTRIES_KEPT = 250_000
+"""Entries a run keeps before it forgets those of genomes that left its search (about 90 MB)."""
+
+
+def fingerprint(genome: Tree) -> int:
+    """A 60-bit number of a genome, the same in every process (Python's hash of a string is not)."""
+    return int.from_bytes(hashlib.blake2b(" ".join(genome).encode(), digest_size=8).digest(), "little") >> 4
+
+
+class ScoredGenomes:
+    """Every genome a cache has scored: those with entries, and the fingerprints of those it forgot."""
+
+    __slots__ = ("counts", "forgotten")
+
+    def __init__(self, counts: dict[Tree, int], forgotten: set[int]) -> None:
+        self.counts = counts
+        self.forgotten = forgotten
+
+    def __contains__(self, genome: object) -> bool:
+        return genome in self.counts or fingerprint(genome) in self.forgotten  # type: ignore[arg-type]
+
+    def __len__(self) -> int:
+        return len(self.counts) + len(self.forgotten)
 
 
 class FitnessCache:
@@ -40,10 +75,32 @@ class FitnessCache:
         self.episodes = 0
         self.touched: set[Tree] = set()
         """Genomes evaluated since a run folder last recorded them (it clears the set)."""
+        self.forgotten: set[int] = set()
+        """Fingerprints of genomes scored before whose entries were let go (:meth:`forget`)."""
+        self._scored = ScoredGenomes(self.counts, self.forgotten)
         self._pending: list[tuple[Tree, int]] = []
         self._ranges: list[tuple[Tree, int, int]] = []
         fast = compiled_module(compiled)
         self._compiled = fast
+
+    @property
+    def scored(self) -> Collection[Tree]:
+        """Every genome scored so far, for refusing offspring: the entries themselves until
+        some are forgotten (the faster lookup), then both kinds."""
+        return self._scored if self.forgotten else self.counts
+
+    def forget(self, keep: Collection[Tree]) -> int:
+        """Let go of the entries of every genome not in ``keep``, keeping only that it was
+        scored; the search must never read or score again a genome it does not keep.
+        Returns how many were let go."""
+        counts, sums, squares, forgotten = self.counts, self.sums, self.squares, self.forgotten
+        gone = [genome for genome in counts if genome not in keep]
+        for genome in gone:
+            forgotten.add(fingerprint(genome))
+            del counts[genome]
+            sums.pop(genome, None)
+            squares.pop(genome, None)
+        return len(gone)
 
     def request(self, genome: Tree, rng: RandomStream) -> None:
         """Schedule an evaluation if the genome is new, or if the 1/n² draw says so."""
@@ -169,7 +226,7 @@ class FitnessCache:
         """Mark genomes as scored when only that matters: a search that never scores a genome
         again once it has left refuses them as offspring and reads nothing else of them.
 
-        Their count is set to 1 and they get no sums, so any other use fails loudly;
-        restore the entries of the genomes still in the search afterwards.
+        Only their fingerprints are kept (as :meth:`forget` keeps them), so any other use
+        fails loudly; restore the entries of the genomes still in the search afterwards.
         """
-        self.counts.update(dict.fromkeys(genomes, 1))
+        self.forgotten.update(map(fingerprint, genomes))

@@ -34,7 +34,7 @@ from evobt.errors import EvobtError
 from evobt.evaluate.scoring import make_task_scorer
 from evobt.evaluate.workers import WorkerScorer, make_run_scorer
 from evobt.genome.tokens import FALLBACK, SEQUENCE, UP
-from evobt.gp.cache import FitnessCache
+from evobt.gp.cache import ENTRIES_KEPT, FitnessCache
 from evobt.gp.config import EXECUTION_FIELDS, LearnConfig, load_config_file, make_config, same_run
 from evobt.gp.search import Conclusion, GenerationRecord, SearchState
 from evobt.gp.searches import make_search
@@ -199,7 +199,16 @@ class LearningSession:
 
     # ----- running -----
 
+    def _bound_memory(self, state: SearchState) -> None:
+        """Forget the entries of the genomes that left the search for good, once there are many."""
+        cache = state.cache
+        if len(cache.counts) > ENTRIES_KEPT:
+            keep = set(self.search.live_trees(state))
+            keep.update(self.search.may_return(cache.counts))
+            cache.forget(keep)
+
     def _after_generation(self, state: SearchState) -> None:
+        self._bound_memory(state)
         record = state.records[-1]
         state.records.clear()
         self.log.add_lines([_log_line(record)])

@@ -92,7 +92,7 @@ class Evolution:
             cache.resolve()
             members.fitness = cache.fitness_of(population)
         fitness = members.fitness
-        scored = cache.counts if self.refuses_scored else None
+        scored = cache.scored if self.refuses_scored else None
         crossover_children, mutation_children = self.variation.offspring(population, fitness, rng, scored)
         offspring = crossover_children + mutation_children
         cache.request_all(offspring, rng)

@@ -20,7 +20,7 @@ definition whatever the configuration, for tests and for comparing the two (see
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Collection, Sequence
 from typing import Protocol
 
 from evobt.genome.tokens import Tree
@@ -37,7 +37,7 @@ Tournament = Callable[[Sequence[float], int, RandomStream], list[int]]
 
 class Variation(Protocol):
     def offspring(
-        self, population: list[Tree], fitness: list[float], rng: RandomStream, scored: Mapping[Tree, int] | None
+        self, population: list[Tree], fitness: list[float], rng: RandomStream, scored: Collection[Tree] | None
     ) -> tuple[list[Tree], list[Tree]]:
         """(crossover children, mutation children); ``scored``: genomes to refuse too."""
         ...
@@ -46,7 +46,7 @@ class Variation(Protocol):
 class _Refused:
     """The genomes an offspring may not be: those present, and those scored if given."""
 
-    def __init__(self, present: set[Tree], scored: Mapping[Tree, int] | None) -> None:
+    def __init__(self, present: set[Tree], scored: Collection[Tree] | None) -> None:
         self.present = present
         self.scored = scored
 
@@ -78,7 +78,7 @@ class PythonVariation:
         self._add_below = config.p_change + config.p_add
 
     def offspring(
-        self, population: list[Tree], fitness: list[float], rng: RandomStream, scored: Mapping[Tree, int] | None
+        self, population: list[Tree], fitness: list[float], rng: RandomStream, scored: Collection[Tree] | None
     ) -> tuple[list[Tree], list[Tree]]:
         self.operators.rng = rng
         refused = _Refused(set(population), scored)

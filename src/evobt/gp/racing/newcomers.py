@@ -11,7 +11,7 @@ as :func:`evobt.gp.paper.variation.make_variation`.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Sequence
 from typing import Protocol
 
 from evobt.genome.tokens import Tree
@@ -31,13 +31,13 @@ class Newcomers(Protocol):
         count: int,
         brood: list[Tree],
         rng: RandomStream,
-        scored: Mapping[Tree, int],
+        scored: Collection[Tree],
     ) -> list[Tree]:
         """Graft children of ``count`` tournament-chosen parents, none in ``population``, ``brood`` or ``scored``."""
         ...
 
     def random_trees(
-        self, initial: Sequence[Tree], total: int, length: int, rng: RandomStream, scored: Mapping[Tree, int]
+        self, initial: Sequence[Tree], total: int, length: int, rng: RandomStream, scored: Collection[Tree]
     ) -> list[Tree]:
         """``initial``, then distinct random trees of ``length`` nodes never scored, up to ``total``."""
         ...
@@ -56,7 +56,7 @@ class PythonNewcomers:
         count: int,
         brood: list[Tree],
         rng: RandomStream,
-        scored: Mapping[Tree, int],
+        scored: Collection[Tree],
     ) -> list[Tree]:
         """A parent whose :data:`MAX_ATTEMPTS` grafts in a row are all refused gives no child."""
         if not count:
@@ -74,7 +74,7 @@ class PythonNewcomers:
         return children
 
     def random_trees(
-        self, initial: Sequence[Tree], total: int, length: int, rng: RandomStream, scored: Mapping[Tree, int]
+        self, initial: Sequence[Tree], total: int, length: int, rng: RandomStream, scored: Collection[Tree]
     ) -> list[Tree]:
         """A tree drawn :data:`MAX_ATTEMPTS` times without a fresh one keeps its last draw."""
         self.operators.rng = rng

@@ -121,7 +121,7 @@ class RacingSearch:
         broods = []
         for island in world.islands:
             crossover_children, mutation_children = self.variation.offspring(
-                island.trees, island.fitness, rng, cache.counts
+                island.trees, island.fitness, rng, cache.scored
             )
             brood = crossover_children + mutation_children
             brood += self._grafts(island, brood, rng, cache)
@@ -181,14 +181,14 @@ class RacingSearch:
         """``initial``, then distinct random trees never scored before up to the population
         size, each scheduled for its first race."""
         config = self.config
-        trees = self.newcomers.random_trees(initial, config.population, config.initial_length, rng, cache.counts)
+        trees = self.newcomers.random_trees(initial, config.population, config.initial_length, rng, cache.scored)
         cache.request_up_to(trees, self.start_count)
         return trees
 
     def _grafts(self, island: Island, brood: list[Tree], rng: RandomStream, cache: FitnessCache) -> list[Tree]:
         """``grafts`` offspring of tournament-chosen parents, never a genome present or scored."""
         count = min(self.config.grafts, len(island.trees))
-        return self.newcomers.grafts(island.trees, island.fitness, count, brood, rng, cache.counts)
+        return self.newcomers.grafts(island.trees, island.fitness, count, brood, rng, cache.scored)
 
     def _select(self, island: Island, brood: list[Tree], brood_fitness: list[float], rng: RandomStream) -> None:
         """The paper's survivor rule: elites, then a tournament over parents and offspring."""
