@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed
 
 install: $(STAMP)
 
-$(STAMP): pyproject.toml setup.py src/evobt/fast/_pickplace.c src/evobt/fast/_variation.c
+$(STAMP): pyproject.toml setup.py src/evobt/fast/_pickplace.c src/evobt/fast/_variation.c src/evobt/engine/_tick.c
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[all]'

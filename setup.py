@@ -4,7 +4,8 @@ The extension mirrors the Python engine's floating point operation by operation,
 is compiled without contraction into fused multiply-adds. It is optional: if it cannot
 be built, evobt installs anyway and the "auto" engine falls back to "reference". The
 compiled variation (the GP's offspring-making) is optional in the same way: without it
-the GP uses its Python definition, with the same results.
+the GP uses its Python definition, with the same results. So is the engine's compiled
+tick loop, which calls a task's Python behaviors; without it the engine ticks in Python.
 """
 
 import hashlib
@@ -20,6 +21,7 @@ else:
 
 EVALUATOR_SOURCE = "src/evobt/fast/_pickplace.c"
 VARIATION_SOURCE = "src/evobt/fast/_variation.c"
+TICK_SOURCE = "src/evobt/engine/_tick.c"
 
 
 def source_hash(source: str) -> str:
@@ -40,6 +42,13 @@ setup(
             "evobt.fast._variation",
             sources=[VARIATION_SOURCE],
             define_macros=[("SOURCE_SHA256", f'"{source_hash(VARIATION_SOURCE)}"')],
+            extra_compile_args=FLAGS,
+            optional=True,
+        ),
+        Extension(
+            "evobt.engine._tick",
+            sources=[TICK_SOURCE],
+            define_macros=[("SOURCE_SHA256", f'"{source_hash(TICK_SOURCE)}"')],
             extra_compile_args=FLAGS,
             optional=True,
         ),

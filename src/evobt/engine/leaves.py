@@ -21,3 +21,31 @@ class Condition:
 
     def update(self) -> Status:
         return Status.SUCCESS if self.check() else Status.FAILURE
+
+
+class TwoTickAction:
+    """An action that takes two ticks, like the paper's: it starts on one tick (RUNNING),
+    acts on the next (``perform``, which says whether it worked) and then repeats that
+    result without acting until its ``reset_rule`` holds when the leaf is ticked anew.
+
+    Ticked while not RUNNING, the action first forgets its last result if ``reset_rule()``
+    is true. The memory belongs to the behavior, not to the leaf, so halting the leaf
+    keeps it."""
+
+    __slots__ = ("memory", "perform", "reset_rule")
+
+    def __init__(self, reset_rule: Callable[[], bool], perform: Callable[[], bool]) -> None:
+        self.reset_rule = reset_rule
+        self.perform = perform
+        self.memory = Status.INVALID
+
+    def initialise(self) -> None:
+        if self.reset_rule():
+            self.memory = Status.INVALID
+
+    def update(self) -> Status:
+        if self.memory == Status.INVALID:
+            self.memory = Status.RUNNING
+        elif self.memory == Status.RUNNING:
+            self.memory = Status.SUCCESS if self.perform() else Status.FAILURE
+        return self.memory

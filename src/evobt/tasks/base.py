@@ -30,6 +30,7 @@ from typing import Any, Protocol, runtime_checkable
 
 from evobt.engine.build import build_tree
 from evobt.engine.episode import EpisodeLimits, run_episode
+from evobt.engine.flat import flat_tree
 from evobt.engine.nodes import Behavior
 from evobt.genome.tokens import Tree, Vocabulary
 from evobt.rng import RandomStream
@@ -113,7 +114,25 @@ class SimulatorTask:
         raise NotImplementedError
 
     def score_episode(self, tree: Tree, faults: str, stream: RandomStream) -> EpisodeOutcome:
+        """The episode on the engine's fast path: the tree's flat form, made once per tree.
+
+        Same calls of the three methods and of the behaviors, in the same order, as
+        :meth:`score_episode_on_nodes`, which builds the tree's node objects anew; a tree
+        that is not well formed goes there, to fail as it does."""
         world = self.reset(self.fault_levels[faults], stream)
+        flat = flat_tree(tree)
+        if flat is None:
+            return self._play_on_nodes(world, tree)
+        make_behavior = self.make_behavior
+        ticks = flat.play([make_behavior(token, world) for token in flat.leaves], self.limits)
+        return self.outcome(world, tree, ticks)
+
+    def score_episode_on_nodes(self, tree: Tree, faults: str, stream: RandomStream) -> EpisodeOutcome:
+        """The same episode on the readable engine (:func:`~evobt.engine.build.build_tree`,
+        :func:`~evobt.engine.episode.run_episode`): the definition the fast path is checked against."""
+        return self._play_on_nodes(self.reset(self.fault_levels[faults], stream), tree)
+
+    def _play_on_nodes(self, world: Any, tree: Tree) -> EpisodeOutcome:
         root = build_tree(tree, lambda token: self.make_behavior(token, world))
         ticks = run_episode(root, self.limits)
         return self.outcome(world, tree, ticks)

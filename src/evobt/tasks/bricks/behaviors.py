@@ -26,8 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from evobt.engine.leaves import Condition
-from evobt.engine.status import Status
+from evobt.engine.leaves import Condition, TwoTickAction
 from evobt.genome.tokens import Vocabulary
 from evobt.tasks.bricks.world import GOAL, HELD, TABLE, BrickWorld
 
@@ -57,28 +56,6 @@ def pick(brick: str) -> str:
 def place_on(target: str) -> str:
     """The action that places the held brick at ``target`` (the goal or a brick)."""
     return "place_at_goal" if target == GOAL else f"place_on_{target}"
-
-
-class TwoTickAction:
-    """Start on one tick, act on the next, then repeat the result until reset."""
-
-    __slots__ = ("memory", "perform", "reset_rule")
-
-    def __init__(self, reset_rule: Callable[[], bool], perform: Callable[[], bool]) -> None:
-        self.reset_rule = reset_rule
-        self.perform = perform
-        self.memory = Status.INVALID
-
-    def initialise(self) -> None:
-        if self.reset_rule():
-            self.memory = Status.INVALID
-
-    def update(self) -> Status:
-        if self.memory == Status.INVALID:
-            self.memory = Status.RUNNING
-        elif self.memory == Status.RUNNING:
-            self.memory = Status.SUCCESS if self.perform() else Status.FAILURE
-        return self.memory
 
 
 class BrickLeaves:
