@@ -31,11 +31,12 @@ def test_quick_bench_prints_the_table_and_writes_the_results_file(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     output = tmp_path / "benchmarks" / "results.md"
-    assert main(["bench", "--quick", "--trees", "8", "--generations", "3", "--output", str(output)]) == 0
+    assert main(["bench", "--quick", "--trees", "8", "--generations", "3", "--engine-episodes", "20",
+                 "--output", str(output)]) == 0
     printed = capsys.readouterr().out
     assert "reference: episodes/s" in printed and "`evobt evaluate --input` process" in printed
     text = output.read_text(encoding="utf-8")
-    assert "`evobt bench --quick --trees 8 --generations 3`" in text
+    assert "`evobt bench --quick --trees 8 --generations 3 --engine-episodes 20`" in text
     for key in ("- CPU: ", "- cores: ", "- Python: "):
         assert key in text
     assert "| measurement (scenario 1) | deterministic | stoch3 |" in text

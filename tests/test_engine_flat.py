@@ -248,7 +248,7 @@ def test_every_episode_has_the_outcome_of_the_node_engine(name: str) -> None:
                 episode_seed = number * EPISODES + episode
                 expected = key(task.score_episode_on_nodes(tree, faults, stream(5, episode_seed)))
                 assert key(task.score_episode(tree, faults, stream(5, episode_seed))) == expected, (faults, tree)
-                python = on_flat(task, tree, faults, stream(5, episode_seed), compiled=False)[1]
+                python = task.score_episode_on_flat(tree, faults, stream(5, episode_seed), compiled=False)
                 assert key(python) == expected, ("python loop", faults, tree)
                 compared += 1
     assert compared == len(task.fault_levels) * len(trees) * EPISODES
@@ -423,7 +423,7 @@ def test_the_compiled_program_refuses_shapes_that_are_not_one_tree() -> None:
     from evobt.engine import _tick
 
     always = Condition(lambda: True)
-    assert _tick.Program(bytes((1, 0, 0)), (3, 2, 3)).play([always, always], 60, 5, 2) == 2
+    assert _tick.Program(bytes((1, 0, 0)), (3, 2, 3)).play([always, always], EpisodeLimits()) == 2
     for kinds, ends in (((1,), (1,)), ((0, 0), (1, 2)), ((1, 0), (2, 3)), ((1, 0, 0), (3, 3, 3)), ((5,), (1,)),
                         ((0,), (1, 2)), ((), ())):
         with pytest.raises(ValueError):

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from evobt import __version__
 from evobt.bench import machine
+from evobt.bench.python_engine import engine_table
 from evobt.bench.run import ENGINES, LEVELS, Results
 
 # The authors' code on this kind of machine (issue 4): quoted, not measured by evobt.
@@ -81,8 +82,7 @@ def rows(results: Results) -> list[tuple[str, ...]]:
     return table
 
 
-def text_table(results: Results) -> str:
-    table = [("measurement (scenario 1)", *LEVELS), *rows(results)]
+def _aligned(table: list[tuple[str, ...]]) -> list[str]:
     widths = [max(len(row[column]) for row in table) for column in range(len(table[0]))]
     lines = []
     for number, row in enumerate(table):
@@ -90,8 +90,40 @@ def text_table(results: Results) -> str:
         lines.append("  ".join(cells))
         if number == 0:
             lines.append("  ".join("-" * width for width in widths))
+    return lines
+
+
+def text_table(results: Results) -> str:
+    lines = _aligned([("measurement (scenario 1)", *LEVELS), *rows(results)])
     lines.append(f"start-up of one `evobt evaluate` process: {results.startup_s * 1000:.0f} ms")
+    if results.python_engine:
+        lines += ["", *_aligned(engine_table(results.python_engine))]
     return "\n".join(lines)
+
+
+def python_engine_section(results: Results) -> list[str]:
+    """The engine for Python tasks before (node engine) and after (fast path), as markdown."""
+    if not results.python_engine:
+        return []
+    table = engine_table(results.python_engine)
+    first = results.python_engine[0]
+    return [
+        "## The engine for Python tasks",
+        "",
+        f"| {' | '.join(table[0])} |",
+        f"|{'---|' * len(table[0])}",
+        *(f"| {' | '.join(row)} |" for row in table[1:]),
+        "",
+        "- Episodes of a `SimulatorTask` (Python behaviors) on one core, at the task's default level: the node "
+        "engine (`score_episode_on_nodes`, node objects built every episode, what every Python task ran on "
+        "before), the fast path's Python loop (where its compiled loop is not built) and the fast path "
+        "(`score_episode`: the tree flattened once, the compiled tick loop calling the task's behaviors). "
+        f"About {first.episodes} episodes per case, the three timed in turn in each of {first.repeats} repeats; "
+        "medians. Random trees come from the GP's operators (`Operators.random_tree`) over the task's default "
+        "pool, of lengths 4 to 30, each on its episodes 0, 1, ...",
+        "- The tutorial's cup task is the one of docs/tasks.md (`evobt.bench.cup_task`).",
+        "",
+    ]
 
 
 def markdown(results: Results, command: str) -> str:
@@ -134,6 +166,7 @@ def markdown(results: Results, command: str) -> str:
         "present, is one whole `evobt learn --faults F --seed 1` process with every default (the racing search, "
         "its final choice and polishing included), the run the 30 s aimed at for scenario 1 is about.",
         "",
+        *python_engine_section(results),
     ]
     return "\n".join(lines)
 

@@ -6,6 +6,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from evobt.bench import measure
+from evobt.bench.python_engine import EngineRow, measure_python_engine
 from evobt.bench.trees import STANDARD_COUNT, STANDARD_SEED, standard_trees
 from evobt.tasks.pickplace.settings import PickPlaceSettings
 
@@ -24,6 +25,7 @@ class Plan:
     generations: int = 8000
     learn_process: bool = True
     default_search: bool = True
+    python_engine_episodes: int = 2000
     repeats: int = measure.REPEATS
 
     @classmethod
@@ -36,6 +38,7 @@ class Plan:
             generations=generations,
             learn_process=False,
             default_search=False,
+            python_engine_episodes=400,
         )
 
 
@@ -50,6 +53,7 @@ class Results:
     learning: list[measure.LearningTiming] = field(default_factory=list)
     learn_process_s: dict[str, float] = field(default_factory=dict)
     default_search_s: dict[str, float] = field(default_factory=dict)
+    python_engine: list[EngineRow] = field(default_factory=list)
     tree_count: int = 0
     process_engine: str = "fast"
     process_episodes: int = 0
@@ -94,4 +98,5 @@ def run_benchmark(plan: Plan, progress: Callable[[str], None] = lambda _: None) 
         for level in LEVELS:
             progress(f"default search {level}")
             results.default_search_s[level] = measure.default_search_seconds(level, "auto")
+    results.python_engine = measure_python_engine(plan.python_engine_episodes, plan.repeats, progress)
     return results

@@ -19,6 +19,8 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--quick", action="store_true", help="smaller sizes: well under a minute")
     parser.add_argument("--trees", type=whole_number(1, 100_000), help="random trees (default 1000, quick 200)")
     parser.add_argument("--generations", type=whole_number(1, 1_000_000), help="learning generations")
+    parser.add_argument("--engine-episodes", type=whole_number(1, 10_000_000),
+                        help="episodes per case of the Python task engine rows (default 2000, quick 400)")
     parser.add_argument("--output", type=Path, default=DEFAULT_OUTPUT, help=f"results file (default {DEFAULT_OUTPUT})")
     parser.set_defaults(run=run)
 
@@ -30,6 +32,8 @@ def _plan(args: argparse.Namespace) -> Plan:
         sizes["trees"] = args.trees
     if args.generations is not None:
         sizes["generations"] = args.generations
+    if args.engine_episodes is not None:
+        sizes["python_engine_episodes"] = args.engine_episodes
     return dataclasses.replace(plan, **sizes)
 
 
@@ -41,6 +45,8 @@ def _command(args: argparse.Namespace) -> str:
         words += ["--trees", str(args.trees)]
     if args.generations is not None:
         words += ["--generations", str(args.generations)]
+    if args.engine_episodes is not None:
+        words += ["--engine-episodes", str(args.engine_episodes)]
     return " ".join(words)
 
 

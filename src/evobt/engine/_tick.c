@@ -3,8 +3,9 @@
  *
  * A Program is the flat form of one well-formed tree (evobt.engine.flat.FlatTree): per
  * node in token order its kind (0 leaf, 1 Sequence, 2 Fallback) and the end of its
- * subtree. Program.play(behaviors, max_ticks, max_failures, successes_in_a_row) runs one
- * episode with one behavior per leaf, in tree order, and returns the number of ticks.
+ * subtree. Program.play(behaviors, limits) runs one episode with one behavior per leaf, in
+ * tree order, under an EpisodeLimits, and returns the number of ticks (None, having done
+ * nothing, when a limit is not an int, which the Python loop then compares as Python does).
  * Each leaf tick calls the behavior's initialise() (when the leaf is not RUNNING) and
  * update(), exactly as evobt.engine.nodes.Leaf.tick does. Behaviors of the engine's own
  * classes (evobt.engine.leaves) are run here, on their attributes, as their methods
@@ -36,6 +37,7 @@ static const int EXHAUSTED[3] = {-1, SUCCESS, FAILURE};
 static PyObject *statuses[4];
 static PyTypeObject *condition_type, *two_tick_type;
 static PyObject *str_initialise, *str_update, *str_check, *str_memory, *str_perform, *str_reset_rule;
+static PyObject *str_max_ticks, *str_max_failures, *str_successes_in_a_row;
 
 typedef struct {
     PyObject_HEAD
@@ -277,17 +279,33 @@ static int saturated(PyObject *value, long long *out) {
 
 #define STACK_NODES 256
 
-static PyObject *program_play(Program *self, PyObject *args) {
-    PyObject *behaviors_in, *max_ticks_in, *max_failures_in, *successes_in;
-    if (!PyArg_ParseTuple(args, "OO!O!O!:play", &behaviors_in, &PyLong_Type, &max_ticks_in, &PyLong_Type,
-                          &max_failures_in, &PyLong_Type, &successes_in)) {
+/* A limit of the episode: a whole number (int or bool) as a saturated long long; 0 when it
+ * is another kind of number (the caller then plays in Python), -1 with an exception set. */
+static int limit(PyObject *limits, PyObject *name, long long *out) {
+    PyObject *value = PyObject_GetAttr(limits, name);
+    if (!value) return -1;
+    int whole = PyLong_CheckExact(value) || PyBool_Check(value);
+    int done = whole ? saturated(value, out) : 0;
+    Py_DECREF(value);
+    return done < 0 ? -1 : whole;
+}
+
+static PyObject *program_play(Program *self, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 2) {
+        PyErr_SetString(PyExc_TypeError, "play(behaviors, limits) takes two arguments");
         return NULL;
     }
+    PyObject *behaviors_in = args[0], *limits = args[1];
     long long max_ticks, max_failures, successes_in_a_row;
-    if (saturated(max_ticks_in, &max_ticks) < 0 || saturated(max_failures_in, &max_failures) < 0 ||
-        saturated(successes_in, &successes_in_a_row) < 0) {
-        return NULL;
+    int whole[3] = {
+        limit(limits, str_max_ticks, &max_ticks),
+        limit(limits, str_max_failures, &max_failures),
+        limit(limits, str_successes_in_a_row, &successes_in_a_row),
+    };
+    for (int k = 0; k < 3; k++) {
+        if (whole[k] < 0) return NULL;
     }
+    if (!whole[0] || !whole[1] || !whole[2]) Py_RETURN_NONE;
     if (!condition_type || !two_tick_type) {
         PyErr_SetString(PyExc_RuntimeError, "bind() was not called");
         return NULL;
@@ -345,8 +363,8 @@ static PyObject *program_play(Program *self, PyObject *args) {
 }
 
 static PyMethodDef program_methods[] = {
-    {"play", (PyCFunction)program_play, METH_VARARGS,
-     "play(behaviors, max_ticks, max_failures, successes_in_a_row) -> ticks of one episode"},
+    {"play", (PyCFunction)(void (*)(void))program_play, METH_FASTCALL,
+     "play(behaviors, limits) -> ticks of one episode, or None when a limit is not a whole number"},
     {NULL, NULL, 0, NULL},
 };
 
@@ -396,7 +414,13 @@ PyMODINIT_FUNC PyInit__tick(void) {
     str_memory = PyUnicode_InternFromString("memory");
     str_perform = PyUnicode_InternFromString("perform");
     str_reset_rule = PyUnicode_InternFromString("reset_rule");
-    if (!str_initialise || !str_update || !str_check || !str_memory || !str_perform || !str_reset_rule) return NULL;
+    str_max_ticks = PyUnicode_InternFromString("max_ticks");
+    str_max_failures = PyUnicode_InternFromString("max_failures");
+    str_successes_in_a_row = PyUnicode_InternFromString("successes_in_a_row");
+    if (!str_initialise || !str_update || !str_check || !str_memory || !str_perform || !str_reset_rule ||
+        !str_max_ticks || !str_max_failures || !str_successes_in_a_row) {
+        return NULL;
+    }
     PyObject *m = PyModule_Create(&module);
     if (!m) return NULL;
     Py_INCREF(&ProgramType);

@@ -93,25 +93,37 @@ class FlatTree:
 
         ``compiled`` None uses the compiled loop where built (and the limits are whole
         numbers), False the Python loop, True requires the compiled one."""
-        if compiled is True and self.program is None:
+        program = self.program
+        if program is not None and compiled is not False:
+            ticks = program.play(behaviors, limits)
+            if ticks is not None:
+                return ticks
+        elif compiled:
             raise ImportError("the compiled tick loop is not built (or was built from older source); "
                               "run `make install`")
         if len(behaviors) != len(self.leaves):
             raise ValueError(f"{len(self.leaves)} leaves need as many behaviors, not {len(behaviors)}")
-        numbers = (limits.max_ticks, limits.max_failures, limits.successes_in_a_row)
-        if self.program is not None and compiled is not False and all(type(n) in (int, bool) for n in numbers):
-            return self.program.play(behaviors, *numbers)
         return play_python(self, behaviors, limits)
 
 
 def flat_tree(tree: Sequence[str]) -> FlatTree | None:
     """The flat form of ``tree``, or None when it is not a well-formed tree (the node
     objects then say what is wrong). The latest trees are kept, so a tree scored on many
-    episodes is flattened once."""
+    episodes is flattened once; the same tuple asked again in a row is not even looked up."""
+    global _latest
+    latest = _latest
+    if tree is latest[0]:
+        return latest[1]
     try:
-        return _flatten(tuple(tree))
+        flat = _flatten(tuple(tree))
     except TypeError:  # a token that cannot be hashed: not a tree the cache can hold
         return None
+    if type(tree) is tuple:
+        _latest = (tree, flat)
+    return flat
+
+
+_latest: tuple[object, FlatTree | None] = (None, None)
 
 
 @functools.lru_cache(maxsize=CACHED_TREES)

@@ -15,7 +15,10 @@ fitness a run must reach to count as learnt in experiment reports.
 
 Most tasks are a simulator plus leaves plus a fitness: subclass :class:`SimulatorTask`
 and write ``reset``, ``make_behavior`` and ``outcome``; it runs the tree with evobt's
-tick engine (reactive Sequence and Fallback, :class:`~evobt.engine.EpisodeLimits`).
+tick engine (reactive Sequence and Fallback, :class:`~evobt.engine.EpisodeLimits`), on
+its fast path: the tree's shape is worked out once per tree and each episode is ticked by
+a compiled loop that calls your behaviors (:mod:`evobt.engine.flat`), with the outcomes
+of the readable node engine (:meth:`SimulatorTask.score_episode_on_nodes`).
 Keep no state from one episode to the next and draw random numbers only from the
 stream: then episode ``k`` is the same for every tree, in every process.
 :func:`evobt.check_task` tries a task and reports every mistake it finds in words;
@@ -114,9 +117,15 @@ class SimulatorTask:
         raise NotImplementedError
 
     def score_episode(self, tree: Tree, faults: str, stream: RandomStream) -> EpisodeOutcome:
-        """The episode on the engine's fast path: the tree's flat form, made once per tree.
+        """One episode on the engine's fast path (:meth:`score_episode_on_flat`)."""
+        return self.score_episode_on_flat(tree, faults, stream)
 
-        Same calls of the three methods and of the behaviors, in the same order, as
+    def score_episode_on_flat(self, tree: Tree, faults: str, stream: RandomStream,
+                              compiled: bool | None = None) -> EpisodeOutcome:
+        """The episode on the tree's flat form, made once per tree (:mod:`evobt.engine.flat`;
+        ``compiled`` as in :meth:`~evobt.engine.flat.FlatTree.play`).
+
+        The same calls of the three methods and of the behaviors, in the same order, as
         :meth:`score_episode_on_nodes`, which builds the tree's node objects anew; a tree
         that is not well formed goes there, to fail as it does."""
         world = self.reset(self.fault_levels[faults], stream)
@@ -124,7 +133,7 @@ class SimulatorTask:
         if flat is None:
             return self._play_on_nodes(world, tree)
         make_behavior = self.make_behavior
-        ticks = flat.play([make_behavior(token, world) for token in flat.leaves], self.limits)
+        ticks = flat.play([make_behavior(token, world) for token in flat.leaves], self.limits, compiled)
         return self.outcome(world, tree, ticks)
 
     def score_episode_on_nodes(self, tree: Tree, faults: str, stream: RandomStream) -> EpisodeOutcome:

@@ -83,38 +83,55 @@ class BrickLeaves:
         )
         self.vocabulary = Vocabulary(conditions, (*self.pick, *self.place, PUT_DOWN))
 
-    def _question(self, token: str, world: BrickWorld) -> Callable[[], bool]:
-        if token in self.places:
-            brick, place = self.places[token]
-            where = world.where
-            return lambda: where[brick] == place
-        if token in self.clear:
-            brick = self.clear[token]
-            return lambda: world.clear(brick)
-        if token == TOWER_DONE:
-            return world.tower_done
-        if token == HOLDING:
-            return lambda: world.held is not None
-        if token == HAND_EMPTY:
-            return lambda: world.held is None
-        if token == GOAL_FREE:
-            return world.goal_free
-        raise KeyError(token)
+        self._makers = self._behavior_makers()
+
+    def _behavior_makers(self) -> dict[str, Callable[[BrickWorld], Condition | TwoTickAction]]:
+        """How to make each leaf's behavior for a world, found once per task (not once per
+        leaf of every episode)."""
+        makers: dict[str, Callable[[BrickWorld], Condition | TwoTickAction]] = {
+            TOWER_DONE: lambda world: Condition(world.tower_done),
+            HOLDING: lambda world: Condition(world.holding),
+            HAND_EMPTY: lambda world: Condition(world.hand_empty),
+            GOAL_FREE: lambda world: Condition(world.goal_free),
+            PUT_DOWN: lambda world: TwoTickAction(world.holding, world.put_down),
+        }
+        for token, (brick, place) in self.places.items():
+            makers[token] = _located_condition(brick, place)
+        for token, brick in self.clear.items():
+            makers[token] = _clear_condition(brick)
+        for token, brick in self.pick.items():
+            makers[token] = _pick_action(brick)
+        for token, target in self.place.items():
+            makers[token] = _place_action(target)
+        return makers
 
     def make_behavior(self, token: str, world: BrickWorld) -> Condition | TwoTickAction:
         """A fresh behavior for one leaf of the vocabulary (others are a KeyError)."""
-        if token.endswith("?"):
-            return Condition(self._question(token, world))
+        return self._makers[token](world)
 
-        def holding() -> bool:
-            return world.held is not None
 
-        if token in self.pick:
-            brick = self.pick[token]
-            return TwoTickAction(lambda: world.where[brick] != HELD, lambda: world.pick(brick))
-        if token in self.place:
-            target = self.place[token]
-            return TwoTickAction(holding, lambda: world.place(target))
-        if token == PUT_DOWN:
-            return TwoTickAction(holding, world.put_down)
-        raise KeyError(token)
+def _located_condition(brick: str, place: str) -> Callable[[BrickWorld], Condition]:
+    def make(world: BrickWorld) -> Condition:
+        where = world.where
+        return Condition(lambda: where[brick] == place)
+
+    return make
+
+
+def _clear_condition(brick: str) -> Callable[[BrickWorld], Condition]:
+    return lambda world: Condition(lambda: world.clear(brick))
+
+
+def _pick_action(brick: str) -> Callable[[BrickWorld], TwoTickAction]:
+    """Its reset rule: the brick is not held."""
+
+    def make(world: BrickWorld) -> TwoTickAction:
+        where = world.where
+        return TwoTickAction(lambda: where[brick] != HELD, lambda: world.pick(brick))
+
+    return make
+
+
+def _place_action(target: str) -> Callable[[BrickWorld], TwoTickAction]:
+    """Its reset rule: some brick is held."""
+    return lambda world: TwoTickAction(world.holding, lambda: world.place(target))

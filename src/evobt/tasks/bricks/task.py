@@ -17,6 +17,7 @@ episode. The preconditions and effects of the actions, for a planner, are data t
 
 from __future__ import annotations
 
+import functools
 import tomllib
 from collections.abc import Mapping
 from importlib import resources
@@ -110,4 +111,8 @@ class BricksTask(SimulatorTask):
         return self.leaves.make_behavior(token, world)
 
     def outcome(self, world: BrickWorld, tree: Tree, ticks: int) -> EpisodeOutcome:
-        return EpisodeOutcome(brick_fitness(world, tree_length(tree)), world.tower_done(), world.time, ticks)
+        return EpisodeOutcome(brick_fitness(world, _length(tree)), world.tower_done(), world.time, ticks)
+
+
+_length = functools.lru_cache(maxsize=4096)(tree_length)
+"""A tree's length, counted once for the many episodes it plays."""

@@ -84,11 +84,17 @@ class BrickWorld:
                 return brick
         return None
 
+    def holding(self) -> bool:
+        return HELD in self.where.values()
+
+    def hand_empty(self) -> bool:
+        return HELD not in self.where.values()
+
     def clear(self, brick: str) -> bool:
-        return self.where[brick] != HELD and all(place != brick for place in self.where.values())
+        return self.where[brick] != HELD and brick not in self.where.values()
 
     def goal_free(self) -> bool:
-        return all(place != GOAL for place in self.where.values())
+        return GOAL not in self.where.values()
 
     def tower_height(self) -> int:
         """How many bricks of the tower stand in place, counted from the bottom."""
@@ -100,7 +106,13 @@ class BrickWorld:
         return len(self.tower)
 
     def tower_done(self) -> bool:
-        return self.tower_height() == len(self.tower)
+        """Whether every brick stands in place (:meth:`tower_height` is the whole tower)."""
+        below = GOAL
+        for brick in self.tower:
+            if self.where[brick] != below:
+                return False
+            below = brick
+        return True
 
     # ----- transitions -----
 
@@ -108,7 +120,7 @@ class BrickWorld:
         return probability > 0.0 and self.stream.random() < probability
 
     def pick(self, brick: str) -> bool:
-        if self.held is not None or not self.clear(brick):
+        if self.holding() or not self.clear(brick):
             self.time += REFUSED_TIME
             return False
         self.time += PICK_TIME
