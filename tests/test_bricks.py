@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ast
 import json
+import pickle
 import subprocess
 import sys
 from pathlib import Path
@@ -19,6 +20,7 @@ from evobt.rng import RandomStream
 from evobt.tasks import load_task
 from evobt.tasks.bricks import SOLVED_TREE, BricksTask
 from evobt.tasks.bricks.behaviors import BrickLeaves
+from evobt.tasks.bricks.clutter import SOLVED_TREE as CLUTTER_SOLVED_TREE
 from evobt.tasks.bricks.task import brick_fitness
 from evobt.tasks.bricks.world import GOAL, HELD, TABLE, TOWER, BrickFaults, BrickWorld
 
@@ -174,6 +176,17 @@ def test_the_registry_knows_bricks() -> None:
     assert isinstance(task, BricksTask) and task.default_faults == "noisy" and task.noise_free("deterministic")
     assert not task.noise_free("noisy")
     read_tree(SOLVED_TREE, task.vocabulary)
+
+
+@pytest.mark.parametrize(("name", "solved"), [("bricks", SOLVED_TREE), ("bricks-clutter", CLUTTER_SOLVED_TREE)])
+def test_a_brick_task_pickles_and_scores_the_same_after(name: str, solved: str) -> None:
+    """Tasks are sent to other processes pickled; the leaves' table of makers goes with them."""
+    task = load_task(name)
+    copy = pickle.loads(pickle.dumps(task))
+    tree = read_tree(solved, task.vocabulary)
+    for episode in range(20):
+        assert (copy.score_episode(tree, "noisy", RandomStream.for_episode(3, episode))
+                == task.score_episode(tree, "noisy", RandomStream.for_episode(3, episode)))
 
 
 # ----- the same GP learns it -----

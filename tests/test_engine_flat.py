@@ -221,7 +221,7 @@ def trees_for(task: SimulatorTask, solved: str, seed: int) -> list[Tree]:
     trees: list[Tree] = [(leaf,) for leaf in leaves]
     for number, pool in enumerate(task.pools.values()):
         operators = Operators(pool.vocabulary.conditions, pool.vocabulary.actions, RandomStream(seed + number))
-        trees += [operators.random_tree(length) for length in range(2, 41, 2)]
+        trees += [operators.random_tree(length) for length in range(2, 41)]
     trees += wild_trees(seed, leaves, 30)
     rng = random.Random(seed)
     trees += [deep_tree(rng, leaves, depth) for depth in (12, 60, 300)]

@@ -1,8 +1,9 @@
-"""The tick engine: reactive control nodes, leaves, the episode loop."""
+"""The tick engine: reactive control nodes, leaves, the episode loop, and its fast path
+(:mod:`evobt.engine.flat`: trees flattened once, a compiled tick loop)."""
 
 from evobt.engine.build import build_tree
 from evobt.engine.episode import EpisodeLimits, run_episode
-from evobt.engine.leaves import Condition
+from evobt.engine.leaves import Condition, TwoTickAction
 from evobt.engine.nodes import Behavior, ControlNode, Fallback, Leaf, Node, Sequence
 from evobt.engine.status import Status
 
@@ -16,6 +17,7 @@ __all__ = [
     "Node",
     "Sequence",
     "Status",
+    "TwoTickAction",
     "build_tree",
     "run_episode",
 ]

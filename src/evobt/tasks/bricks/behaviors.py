@@ -25,6 +25,7 @@ the put-down makes true, ``f( x_on_table? s( pick_x put_down ) )``.
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 
 from evobt.engine.leaves import Condition, TwoTickAction
 from evobt.genome.tokens import Vocabulary
@@ -87,22 +88,19 @@ class BrickLeaves:
 
     def _behavior_makers(self) -> dict[str, Callable[[BrickWorld], Condition | TwoTickAction]]:
         """How to make each leaf's behavior for a world, found once per task (not once per
-        leaf of every episode)."""
+        leaf of every episode); module functions and partials, so that the task pickles."""
         makers: dict[str, Callable[[BrickWorld], Condition | TwoTickAction]] = {
-            TOWER_DONE: lambda world: Condition(world.tower_done),
-            HOLDING: lambda world: Condition(world.holding),
-            HAND_EMPTY: lambda world: Condition(world.hand_empty),
-            GOAL_FREE: lambda world: Condition(world.goal_free),
-            PUT_DOWN: lambda world: TwoTickAction(world.holding, world.put_down),
+            TOWER_DONE: _tower_done, HOLDING: _holding, HAND_EMPTY: _hand_empty, GOAL_FREE: _goal_free,
+            PUT_DOWN: _put_down,
         }
         for token, (brick, place) in self.places.items():
-            makers[token] = _located_condition(brick, place)
+            makers[token] = partial(_located, brick, place)
         for token, brick in self.clear.items():
-            makers[token] = _clear_condition(brick)
+            makers[token] = partial(_clear, brick)
         for token, brick in self.pick.items():
-            makers[token] = _pick_action(brick)
+            makers[token] = partial(_pick, brick)
         for token, target in self.place.items():
-            makers[token] = _place_action(target)
+            makers[token] = partial(_place, target)
         return makers
 
     def make_behavior(self, token: str, world: BrickWorld) -> Condition | TwoTickAction:
@@ -110,28 +108,42 @@ class BrickLeaves:
         return self._makers[token](world)
 
 
-def _located_condition(brick: str, place: str) -> Callable[[BrickWorld], Condition]:
-    def make(world: BrickWorld) -> Condition:
-        where = world.where
-        return Condition(lambda: where[brick] == place)
-
-    return make
+def _tower_done(world: BrickWorld) -> Condition:
+    return Condition(world.tower_done)
 
 
-def _clear_condition(brick: str) -> Callable[[BrickWorld], Condition]:
-    return lambda world: Condition(lambda: world.clear(brick))
+def _holding(world: BrickWorld) -> Condition:
+    return Condition(world.holding)
 
 
-def _pick_action(brick: str) -> Callable[[BrickWorld], TwoTickAction]:
+def _hand_empty(world: BrickWorld) -> Condition:
+    return Condition(world.hand_empty)
+
+
+def _goal_free(world: BrickWorld) -> Condition:
+    return Condition(world.goal_free)
+
+
+def _located(brick: str, place: str, world: BrickWorld) -> Condition:
+    where = world.where
+    return Condition(lambda: where[brick] == place)
+
+
+def _clear(brick: str, world: BrickWorld) -> Condition:
+    return Condition(lambda: world.clear(brick))
+
+
+def _pick(brick: str, world: BrickWorld) -> TwoTickAction:
     """Its reset rule: the brick is not held."""
-
-    def make(world: BrickWorld) -> TwoTickAction:
-        where = world.where
-        return TwoTickAction(lambda: where[brick] != HELD, lambda: world.pick(brick))
-
-    return make
+    where = world.where
+    return TwoTickAction(lambda: where[brick] != HELD, lambda: world.pick(brick))
 
 
-def _place_action(target: str) -> Callable[[BrickWorld], TwoTickAction]:
+def _place(target: str, world: BrickWorld) -> TwoTickAction:
     """Its reset rule: some brick is held."""
-    return lambda world: TwoTickAction(world.holding, lambda: world.place(target))
+    return TwoTickAction(world.holding, lambda: world.place(target))
+
+
+def _put_down(world: BrickWorld) -> TwoTickAction:
+    """Its reset rule: some brick is held."""
+    return TwoTickAction(world.holding, world.put_down)
