@@ -35,7 +35,7 @@ def test_each_case_is_measured_every_way_and_reported_with_its_speed_up() -> Non
         assert row.speed_up == row.rates["fast path"] / row.rates["node engine"]
         assert row.episodes == 6 and row.repeats == 1
     table = python_engine.engine_table(rows)
-    assert table[0][:3] == ("Python task (one core, episodes/s)", "level", "node engine")
+    assert table[0][:3] == ("Python task (episodes per CPU second)", "level", "node engine")
     assert table[1][-1] == f"{rows[0].speed_up:.1f}x"
 
     results = run.Results(
@@ -47,9 +47,9 @@ def test_each_case_is_measured_every_way_and_reported_with_its_speed_up() -> Non
     )
     text = report.markdown(results, "evobt bench --quick")
     assert "## The engine for Python tasks" in text
-    assert "| Python task (one core, episodes/s) | level | node engine |" in text
+    assert "| Python task (episodes per CPU second) | level | node engine |" in text
     assert "| bricks-clutter, SOLVED_TREE | noisy |" in text
-    assert "Python task (one core, episodes/s)" in report.text_table(results)
+    assert "Python task (episodes per CPU second)" in report.text_table(results)
 
 
 def test_without_the_compiled_loop_the_table_says_the_fast_path_is_the_python_loop(

@@ -1,7 +1,8 @@
-"""The engine for Python tasks, before and after: episodes/s of a ``SimulatorTask`` on one core.
+"""The engine for Python tasks, before and after: episodes of a ``SimulatorTask`` per CPU second.
 
-Three ways to play the same episodes, timed in turn within each repeat (so that other work
-on the machine slows them alike) and reported as medians:
+Three ways to play the same episodes, taking turns every few episodes, each timed in CPU
+time of the process (so that other work on the machine slows them alike, and preemption
+not at all) and reported as the median of repeats:
 
 - ``node engine``: :meth:`~evobt.tasks.base.SimulatorTask.score_episode_on_nodes`, the
   readable engine, which builds the tree's node objects anew every episode; every Python
@@ -35,11 +36,12 @@ RANDOM_TREES = 200
 RANDOM_LENGTHS = (4, 30)
 TREE_SEED = 2021
 SEED = 0
+BLOCK = 50
 
 
 @dataclass(frozen=True)
 class EngineRow:
-    """Episodes/s of one case, each way (``WAYS``), medians of ``repeats``."""
+    """Episodes per CPU second of one case, each way (``WAYS``), medians of ``repeats``."""
 
     case: str
     faults: str
@@ -72,22 +74,31 @@ def random_trees(task: SimulatorTask, count: int = RANDOM_TREES) -> list[Tree]:
     return [operators.random_tree(low + lengths.below(high - low + 1)) for _ in range(count)]
 
 
-def _seconds(score: Scorer, trees: Sequence[Tree], faults: str, episodes_per_tree: int) -> float:
-    start = time.perf_counter()
-    for tree in trees:
-        for episode in range(episodes_per_tree):
-            score(tree, faults, RandomStream.for_episode(SEED, episode))
-    return time.perf_counter() - start
+def _seconds(score: Scorer, tree: Tree, faults: str, episodes: range) -> float:
+    """CPU time of the process: a burst of other work on the machine does not count."""
+    start = time.process_time()
+    for episode in episodes:
+        score(tree, faults, RandomStream.for_episode(SEED, episode))
+    return time.process_time() - start
 
 
 def measure_case(case: str, task: SimulatorTask, trees: Sequence[Tree], episodes_per_tree: int,
                  repeats: int) -> EngineRow:
-    """Every tree on episodes ``0 .. episodes_per_tree-1`` at the task's default level, each way."""
+    """Every tree on episodes ``0 .. episodes_per_tree-1`` at the task's default level, each way.
+
+    The ways take turns every block of at most ``BLOCK`` episodes of one tree, so that a
+    burst of other work on the machine slows them alike."""
     ways = _ways(task)
+    blocks = [(tree, range(start, min(start + BLOCK, episodes_per_tree)))
+              for tree in trees for start in range(0, episodes_per_tree, BLOCK)]
     times: dict[str, list[float]] = {name: [] for name in ways}
     for _ in range(repeats):
-        for name, score in ways.items():
-            times[name].append(_seconds(score, trees, task.default_faults, episodes_per_tree))
+        spent = dict.fromkeys(ways, 0.0)
+        for tree, episodes in blocks:
+            for name, score in ways.items():
+                spent[name] += _seconds(score, tree, task.default_faults, episodes)
+        for name in ways:
+            times[name].append(spent[name])
     episodes = len(trees) * episodes_per_tree
     rates = {name: episodes / statistics.median(spent) for name, spent in times.items()}
     return EngineRow(case, task.default_faults, episodes, repeats, rates)
@@ -113,7 +124,7 @@ def measure_python_engine(episodes: int, repeats: int, progress: Callable[[str],
 def engine_table(rows: Sequence[EngineRow]) -> list[tuple[str, ...]]:
     """A header and one row per case: episodes/s each way and the fast path over the node engine."""
     fast = "fast path" if COMPILED else "fast path (compiled loop not built: the Python loop)"
-    header = ("Python task (one core, episodes/s)", "level", *WAYS[:-1], fast, "fast path / node engine")
+    header = ("Python task (episodes per CPU second)", "level", *WAYS[:-1], fast, "fast path / node engine")
     body = [
         (row.case, row.faults, *(f"{row.rates[way]:,.0f}" for way in WAYS), f"{row.speed_up:.1f}x")
         for row in rows

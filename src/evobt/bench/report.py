@@ -114,13 +114,14 @@ def python_engine_section(results: Results) -> list[str]:
         f"|{'---|' * len(table[0])}",
         *(f"| {' | '.join(row)} |" for row in table[1:]),
         "",
-        "- Episodes of a `SimulatorTask` (Python behaviors) on one core, at the task's default level: the node "
-        "engine (`score_episode_on_nodes`, node objects built every episode, what every Python task ran on "
-        "before), the fast path's Python loop (where its compiled loop is not built) and the fast path "
-        "(`score_episode`: the tree flattened once, the compiled tick loop calling the task's behaviors). "
-        f"About {first.episodes} episodes per case, the three timed in turn in each of {first.repeats} repeats; "
-        "medians. Random trees come from the GP's operators (`Operators.random_tree`) over the task's default "
-        "pool, of lengths 4 to 30, each on its episodes 0, 1, ...",
+        "- Episodes of a `SimulatorTask` (Python behaviors) per CPU second of the process (one core), at the "
+        "task's default level: the node engine (`score_episode_on_nodes`, node objects built every episode, "
+        "what every Python task ran on before), the fast path's Python loop (where its compiled loop is not "
+        "built) and the fast path (`score_episode`: the tree flattened once, the compiled tick loop calling "
+        f"the task's behaviors). About {first.episodes} episodes per case, the three taking turns every 50 "
+        f"episodes of a tree; medians of {first.repeats} repeats. Random trees come from the GP's operators "
+        "(`Operators.random_tree`) over the task's default pool, of lengths 4 to 30, each on its episodes "
+        "0, 1, ...",
         "- The tutorial's cup task is the one of docs/tasks.md (`evobt.bench.cup_task`).",
         "",
     ]
