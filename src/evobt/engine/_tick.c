@@ -10,10 +10,10 @@
  * update(), exactly as evobt.engine.nodes.Leaf.tick does. Behaviors of the engine's own
  * classes (evobt.engine.leaves) are run here, on their attributes, as their methods
  * would: a Condition is asked its check(), a TwoTickAction its reset_rule() and
- * perform(), its memory read and written. An update
- * that returns something other than a Status counts as the first of RUNNING, SUCCESS and
- * FAILURE it equals (==), else as INVALID. A Python exception raised by a behavior, or
- * by comparing what it returned, ends the episode and propagates.
+ * perform(), its memory read and written. An update that returns something other than a
+ * Status counts as the first of RUNNING, SUCCESS and FAILURE it equals (==), else as
+ * INVALID. A Python exception raised by a behavior, or by comparing what it returned,
+ * ends the episode and propagates.
  *
  * bind(INVALID, RUNNING, SUCCESS, FAILURE, Condition, TwoTickAction) gives the module the
  * Status members and those classes; evobt.engine.flat calls it once when it imports the module.
@@ -33,7 +33,7 @@ enum { INVALID = 0, RUNNING = 1, SUCCESS = 2, FAILURE = 3 };
 static const int DECISIVE[3] = {-1, FAILURE, SUCCESS};
 static const int EXHAUSTED[3] = {-1, SUCCESS, FAILURE};
 
-/* Set by bind(): the Status members by number, and the Condition class. */
+/* Set by bind(): the Status members by number, and the engine's own behavior classes. */
 static PyObject *statuses[4];
 static PyTypeObject *condition_type, *two_tick_type;
 static PyObject *str_initialise, *str_update, *str_check, *str_memory, *str_perform, *str_reset_rule;
@@ -297,15 +297,11 @@ static PyObject *program_play(Program *self, PyObject *const *args, Py_ssize_t n
     }
     PyObject *behaviors_in = args[0], *limits = args[1];
     long long max_ticks, max_failures, successes_in_a_row;
-    int whole[3] = {
-        limit(limits, str_max_ticks, &max_ticks),
-        limit(limits, str_max_failures, &max_failures),
-        limit(limits, str_successes_in_a_row, &successes_in_a_row),
-    };
-    for (int k = 0; k < 3; k++) {
-        if (whole[k] < 0) return NULL;
-    }
-    if (!whole[0] || !whole[1] || !whole[2]) Py_RETURN_NONE;
+    int whole = limit(limits, str_max_ticks, &max_ticks);
+    if (whole > 0) whole = limit(limits, str_max_failures, &max_failures);
+    if (whole > 0) whole = limit(limits, str_successes_in_a_row, &successes_in_a_row);
+    if (whole < 0) return NULL;
+    if (!whole) Py_RETURN_NONE;
     if (!condition_type || !two_tick_type) {
         PyErr_SetString(PyExc_RuntimeError, "bind() was not called");
         return NULL;
