@@ -1,11 +1,11 @@
-"""Builds the optional compiled evaluator and variation; everything else is in pyproject.toml.
+"""Builds the optional compiled extensions; everything else is in pyproject.toml.
 
-The extension mirrors the Python engine's floating point operation by operation, so it
-is compiled without contraction into fused multiply-adds. It is optional: if it cannot
-be built, evobt installs anyway and the "auto" engine falls back to "reference". The
-compiled variation (the GP's offspring-making) is optional in the same way: without it
-the GP uses its Python definition, with the same results. So is the MuJoCo particle
-filter's ray casting, whose numpy definition gives the same ranges.
+The compiled evaluator mirrors the Python engine's floating point operation by
+operation, so every extension is compiled without contraction into fused multiply-adds.
+Each is optional: if it cannot be built, evobt installs anyway and uses the readable
+Python definition it mirrors, with the same results: the "auto" engine falls back to
+"reference", the GP to its Python variation, the tick engine of Python tasks to its
+Python loop, and the MuJoCo particle filter to its numpy ray casting.
 """
 
 import hashlib
@@ -19,9 +19,12 @@ if sys.platform == "win32":
 else:
     FLAGS = ["-O2", "-ffp-contract=off", "-fno-fast-math"]
 
-EVALUATOR_SOURCE = "src/evobt/fast/_pickplace.c"
-VARIATION_SOURCE = "src/evobt/fast/_variation.c"
-RAYCAST_SOURCE = "src/evobt/sims/mujoco/_raycast.c"
+EXTENSIONS = {
+    "evobt.fast._pickplace": "src/evobt/fast/_pickplace.c",
+    "evobt.fast._variation": "src/evobt/fast/_variation.c",
+    "evobt.engine._tick": "src/evobt/engine/_tick.c",
+    "evobt.sims.mujoco._raycast": "src/evobt/sims/mujoco/_raycast.c",
+}
 
 
 def source_hash(source: str) -> str:
@@ -32,25 +35,12 @@ def source_hash(source: str) -> str:
 setup(
     ext_modules=[
         Extension(
-            "evobt.fast._pickplace",
-            sources=[EVALUATOR_SOURCE],
-            define_macros=[("SOURCE_SHA256", f'"{source_hash(EVALUATOR_SOURCE)}"')],
+            name,
+            sources=[source],
+            define_macros=[("SOURCE_SHA256", f'"{source_hash(source)}"')],
             extra_compile_args=FLAGS,
             optional=True,
-        ),
-        Extension(
-            "evobt.fast._variation",
-            sources=[VARIATION_SOURCE],
-            define_macros=[("SOURCE_SHA256", f'"{source_hash(VARIATION_SOURCE)}"')],
-            extra_compile_args=FLAGS,
-            optional=True,
-        ),
-        Extension(
-            "evobt.sims.mujoco._raycast",
-            sources=[RAYCAST_SOURCE],
-            define_macros=[("SOURCE_SHA256", f'"{source_hash(RAYCAST_SOURCE)}"')],
-            extra_compile_args=FLAGS,
-            optional=True,
-        ),
+        )
+        for name, source in EXTENSIONS.items()
     ]
 )

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 from evobt.bench import measure
 from evobt.bench.mujoco import mujoco_installed, mujoco_timing
+from evobt.bench.python_engine import EngineRow, measure_python_engine
 from evobt.bench.sections import Section
 from evobt.bench.trees import STANDARD_COUNT, STANDARD_SEED, standard_trees
 from evobt.bench.workers import worker_section
@@ -29,6 +30,7 @@ class Plan:
     default_search: bool = True
     worker_budget: int = 60_000
     """Episodes of each whole run of a Python task on 1 and 2 workers and on Ray (0: none)."""
+    python_engine_episodes: int = 2000
     repeats: int = measure.REPEATS
     mujoco_episodes: int = 10
     mujoco_repeats: int = 3
@@ -46,6 +48,7 @@ class Plan:
             worker_budget=0,
             mujoco_episodes=1,
             mujoco_repeats=1,
+            python_engine_episodes=400,
         )
 
 
@@ -61,6 +64,7 @@ class Results:
     learn_process_s: dict[str, float] = field(default_factory=dict)
     default_search_s: dict[str, float] = field(default_factory=dict)
     mujoco: dict[str, measure.Timing] = field(default_factory=dict)
+    python_engine: list[EngineRow] = field(default_factory=list)
     sections: list[Section] = field(default_factory=list)
     """Tables of their own, after the main one."""
     tree_count: int = 0
@@ -111,6 +115,7 @@ def run_benchmark(plan: Plan, progress: Callable[[str], None] = lambda _: None) 
         for level in LEVELS:
             progress(f"default search {level}")
             results.default_search_s[level] = measure.default_search_seconds(level, "auto")
+    results.python_engine = measure_python_engine(plan.python_engine_episodes, plan.repeats, progress)
     if plan.worker_budget:
         progress("whole runs of Python tasks on 1 and 2 workers and on Ray")
         results.sections.append(worker_section(plan.worker_budget))

@@ -18,7 +18,10 @@ from evobt.errors import EvobtError
 from evobt.gp.config import make_config
 from evobt.learn import learn
 
-TASKS = {"bricks-clutter": "bricks-clutter, noisy", "bricks": "bricks (tutorial-sized: 3 bricks), noisy"}
+TASKS = (
+    ("bricks-clutter", "noisy", "bricks-clutter, noisy"),
+    ("evobt.bench.cup_task:CupTask", "slippery", "the tutorial's cup task, slippery"),
+)
 SETUPS = (
     ("1 process", {"workers": 1}), ("2 workers", {"workers": 2}), ("Ray, 2 CPUs", {"workers": 2, "executor": "ray"}),
 )
@@ -35,9 +38,9 @@ class RunTiming:
         return self.episodes / self.seconds
 
 
-def timed_run(task: str, budget: int, values: dict[str, object]) -> RunTiming | None:
-    """One default-search run of ``task`` at its noisy level on ``budget`` episodes (None: Ray missing)."""
-    config = make_config({"task": task, "faults": "noisy", "seed": 1, "episode_budget": budget, **values})
+def timed_run(task: str, faults: str, budget: int, values: dict[str, object]) -> RunTiming | None:
+    """One default-search run of ``task`` at level ``faults`` on ``budget`` episodes (None: Ray missing)."""
+    config = make_config({"task": task, "faults": faults, "seed": 1, "episode_budget": budget, **values})
     with tempfile.TemporaryDirectory() as folder:
         start = time.perf_counter()
         try:
@@ -54,8 +57,8 @@ def timed_run(task: str, budget: int, values: dict[str, object]) -> RunTiming | 
 
 def worker_section(budget: int) -> Section:
     rows: list[tuple[str, ...]] = []
-    for task, label in TASKS.items():
-        timings = {name: timed_run(task, budget, values) for name, values in SETUPS}
+    for task, faults, label in TASKS:
+        timings = {name: timed_run(task, faults, budget, values) for name, values in SETUPS}
         base = timings["1 process"]
         assert base is not None
         for name, timing in timings.items():
@@ -67,7 +70,7 @@ def worker_section(budget: int) -> Section:
                 (label, name, f"{timing.rate:,.0f}", f"{timing.seconds:.1f}", f"{timing.rate / base.rate:.2f}x", same)
             )
     note = (
-        f"One default `evobt learn --task T --faults noisy --seed 1 --episode-budget {budget}` run per row, made in "
+        f"One default `evobt learn --task T --faults F --seed 1 --episode-budget {budget}` run per row, made in "
         "this process one after another; episodes/s is every episode the run scored (its final 1000 fresh ones "
         "included) over its wall time, start-up of the workers or of Ray included. `same run`: the same tree and "
         "the same episodes as on one process."
