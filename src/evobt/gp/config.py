@@ -100,6 +100,9 @@ class LearnConfig:
     # the plan (start_from_plan, --init plan) tries in turn the uncertain actions that make a
     # condition true (scenario 2: each table); false, the first of them only
     plan_alternatives: bool = False
+    # the reported tree is tidied (evobt.gp.racing.tidy): every edit that only takes away is
+    # judged on tidy_episodes common episodes (0: no tidying)
+    tidy_episodes: int = 0
     # the racing search stops evolving once its best settled tree (a whole race run) has not
     # improved beyond its interval for stop_patience times the episodes spent when it last did
     # (0: never), and for at least stop_min_generations generations
@@ -182,7 +185,8 @@ class LearnConfig:
         if not values["polish_edits"]:
             for name in POLISH_FIELDS:
                 del values[name]
-        for name in ("polish_branches", "polish_quick_screen", "time_limit_s", "stop_patience", "stop_min_generations"):
+        for name in ("polish_branches", "polish_quick_screen", "time_limit_s", "stop_patience", "stop_min_generations",
+                     "tidy_episodes"):
             if name in values and not values[name]:
                 del values[name]
         return values
@@ -307,6 +311,8 @@ def _check_racing(config: LearnConfig) -> None:
         raise EvobtError(f"polish_quick_screen must be from 0 (none) to 10000000, not {config.polish_quick_screen}")
     if not 0 <= config.stop_patience <= 1000:
         raise EvobtError(f"stop_patience must be from 0 (never stop early) to 1000, not {config.stop_patience}")
+    if not 0 <= config.tidy_episodes <= 10_000_000:
+        raise EvobtError(f"tidy_episodes must be from 0 (no tidying) to 10000000, not {config.tidy_episodes}")
     if config.stop_min_generations < 0:
         raise EvobtError(f"stop_min_generations must be 0 or positive, not {config.stop_min_generations}")
     for name in ("select_episodes", "confirm_episodes", "polish_screen", "polish_check"):

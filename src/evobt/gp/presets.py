@@ -39,7 +39,8 @@ _PLAN_ALTERNATIVES_RACING_POLISH_BRANCHES = {
 }
 
 OFFERED_PRESETS: dict[str, dict[str, Any]] = {
-    "default": {**_PLAN_ALTERNATIVES_RACING_POLISH_BRANCHES, "stop_patience": 1.0, "stop_min_generations": 300},
+    "default": {**_PLAN_ALTERNATIVES_RACING_POLISH_BRANCHES, "stop_patience": 1.0, "stop_min_generations": 300,
+                "tidy_episodes": 20_000},
     "racing": dict(_RACING),
     "paper": {"search": "paper-gp"},
     "authors-code": {"search": "paper-gp", "mutation_offspring": 4, "p_add": 0.5, "p_delete": 0.2, "p_change": 0.3},

@@ -9,7 +9,9 @@ chosen and measured on episodes that learning never used:
    time (:mod:`evobt.gp.racing.polish`).
 3. *Simplification* (``simplify``): removals that do not lower the mean on the selection
    episodes, one at a time.
-4. *Confirmation*: the chosen tree on ``confirm_episodes`` further unseen episodes; that
+4. *Tidying* (``tidy_episodes`` above 0): edits that only take away, judged on that many
+   common episodes of its own (:mod:`evobt.gp.racing.tidy`).
+5. *Confirmation*: the chosen tree on ``confirm_episodes`` further unseen episodes; that
    mean, its 95 % interval and the success rate are the run's result.
 
 Each stage scores on its own range of episode indices, so no stage reuses another's luck.
@@ -26,6 +28,7 @@ from evobt.gp.config import LearnConfig
 from evobt.gp.paper.selection import elites
 from evobt.gp.racing.polish import polish
 from evobt.gp.racing.simplify import removals
+from evobt.gp.racing.tidy import tidy
 from evobt.gp.search import Conclusion
 from evobt.gp.structure import StructureChecker
 from evobt.stats import mean_and_margin, wilson_interval
@@ -38,6 +41,8 @@ POLISH_BASE = 3 << 40
 """Episode indices of the polishing's screening: used nowhere else."""
 POLISH_CHECK_BASE = 1 << 42
 """Episode indices of the polishing's checks: used nowhere else."""
+TIDY_BASE = 5 << 40
+"""Episode indices of tidying: used nowhere else."""
 
 
 class FinalChoice:
@@ -97,6 +102,18 @@ class FinalChoice:
         if config.simplify:
             tree, mean, simplify_spent = self._simplify(tree, mean, tell)
             spent += simplify_spent
+        tidy_edits = 0
+        if config.tidy_episodes:
+            tidied = tidy(
+                tree,
+                lambda trees, base, number: [values for values, _ in self.score_on(trees, base, number)],
+                self.checker,
+                base=TIDY_BASE,
+                count=config.tidy_episodes if self.noisy else 1,
+                tell=tell,
+            )
+            tree, tidy_edits = tidied.tree, tidied.edits
+            spent += tidied.episodes
         confirm = config.confirm_episodes
         tell(f"confirming the chosen tree ({tree_length(tree)} nodes) on {confirm} further unseen episodes")
         [(values, completed)] = self.score_on([tree], CONFIRM_BASE, confirm)
@@ -118,6 +135,7 @@ class FinalChoice:
                 "selected_length": selected_length,
                 **({"polish_edits": edits, "polished_fitness": polished_fitness} if config.polish_edits else {}),
                 "simplified_fitness": mean,
+                **({"tidy_edits": tidy_edits} if config.tidy_episodes else {}),
                 "length": tree_length(tree),
             },
         )

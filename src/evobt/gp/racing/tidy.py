@@ -1,0 +1,118 @@
+"""Tidying: the reported tree with nothing left that a reader would strike out.
+
+Learned trees are read by the people who put them on robots. Polishing stops when its
+share of the budget is spent, and a shorter tree often gains too little for a screen of
+a few hundred episodes to see, so a tree may still carry a second ``tuck``, a stray
+``localise`` or a Fallback with one child. Tidying tries every edit that only takes away
+(:func:`take_aways`) on many common episodes, paired with the current tree:
+
+- a control node with one child is replaced by its child (whose children join the parent
+  when the child is of the parent's kind) unless that is worse beyond ``ACCEPT_Z``
+  standard errors of the paired differences: a one-child node says nothing a reader
+  needs, and it is nearly always the same tree to the engine;
+- a leaf is removed when that gains beyond ``ACCEPT_Z`` standard errors.
+
+The best such edit is taken and the edits are tried again from there, until none
+qualifies, so at the end no take-away edit improves the tree beyond two standard errors
+and no control node has one child (unless dissolving it was worse). Such edits are few
+(about one per leaf), so the cost is small: ``episodes`` for each of them per edit taken.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from evobt.genome.spans import child_starts, parent_of, subtree_end
+from evobt.genome.tokens import UP, Tree, is_control
+from evobt.gp.structure import StructureChecker
+from evobt.stats import mean_and_margin
+
+ScoreOn = Callable[[list[Tree], int, int], list[list[float]]]
+ACCEPT_Z = 2.0
+
+
+@dataclass(frozen=True)
+class TakeAway:
+    tree: Tree
+    dissolves: bool
+    """True: a one-child control node replaced by its child; False: a leaf removed."""
+
+
+def take_aways(tree: Tree) -> list[TakeAway]:
+    """Every tree one take-away edit from ``tree``, distinct (validity left to the caller)."""
+    found: dict[Tree, bool] = {}
+    for start, token in enumerate(tree):
+        if token == UP:
+            continue
+        if not is_control(token):
+            if start > 0:
+                found.setdefault(tree[:start] + tree[start + 1 :], False)
+            continue
+        children = child_starts(tree, start)
+        if len(children) != 1:
+            continue
+        child = children[0]
+        end = subtree_end(tree, start)
+        inner = tree[child : end - 1]
+        parent = parent_of(tree, start)
+        if is_control(inner[0]) and parent is not None and inner[0] == tree[parent]:
+            inner = inner[1:-1]  # the child's children join the parent
+        found.setdefault(tree[:start] + inner + tree[end:], True)
+    found.pop(tree, None)
+    return [TakeAway(option, dissolves) for option, dissolves in found.items()]
+
+
+def one_child_nodes(tree: Tree) -> int:
+    """How many control nodes of ``tree`` have a single child."""
+    return sum(1 for start, token in enumerate(tree) if is_control(token) and len(child_starts(tree, start)) == 1)
+
+
+@dataclass(frozen=True)
+class Tidied:
+    tree: Tree
+    edits: int
+    episodes: int
+
+
+def tidy(
+    tree: Tree,
+    score_on: ScoreOn,
+    checker: StructureChecker,
+    *,
+    base: int,
+    count: int,
+    tell: Callable[[str], None] = lambda text: None,
+) -> Tidied:
+    """Take-away edits while one qualifies, each judged on the ``count`` episodes from ``base``."""
+    scored: dict[Tree, list[float]] = {}
+    spent = 0
+
+    def values(trees: Sequence[Tree]) -> None:
+        nonlocal spent
+        fresh = [option for option in dict.fromkeys(trees) if option not in scored]
+        for option, result in zip(fresh, score_on(fresh, base, count), strict=True):
+            scored[option] = result
+        spent += len(fresh) * count
+
+    edits = 0
+    while True:
+        options = [option for option in take_aways(tree) if checker.is_valid(option.tree)]
+        if not options:
+            break
+        tell(f"tidying: {len(options)} edits that only take away, on {count} episodes")
+        values([tree, *(option.tree for option in options)])
+        best, best_gain = None, -math.inf
+        for option in options:
+            gain, margin = mean_and_margin(
+                [a - b for a, b in zip(scored[option.tree], scored[tree], strict=True)], z=ACCEPT_Z
+            )
+            qualifies = gain >= -margin if option.dissolves else gain > margin
+            if qualifies and (gain > best_gain or (gain == best_gain and option.dissolves)):
+                best, best_gain = option, gain
+        if best is None:
+            break
+        tree, edits = best.tree, edits + 1
+        tell(f"tidying: edit {edits} taken ({'a one-child node dissolved' if best.dissolves else 'a leaf removed'})")
+    return Tidied(tree, edits, spent)

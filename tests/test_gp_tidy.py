@@ -1,0 +1,68 @@
+"""Tidying the reported tree: every edit that only takes away, judged on common episodes."""
+
+from __future__ import annotations
+
+from evobt.evaluate.scoring import make_task_scorer
+from evobt.genome.tokens import Tree
+from evobt.gp.config import make_config
+from evobt.gp.racing.tidy import one_child_nodes, take_aways, tidy
+from evobt.gp.structure import StructureChecker
+from evobt.tasks.pickplace.task import PickPlaceTask
+
+FIG1 = "f( task_done? s( localise up f( have_block? s( tuck move_pick0 ) ) down pick move_place place ) )"
+
+
+def tokens(text: str) -> Tree:
+    return tuple(text.split())
+
+
+def test_take_aways_remove_each_leaf_and_dissolve_each_one_child_node() -> None:
+    edits = {option.tree: option.dissolves for option in take_aways(tokens("s( a f( b ) c )"))}
+    assert edits == {
+        tokens("s( f( b ) c )"): False, tokens("s( a f( ) c )"): False, tokens("s( a f( b ) )"): False,
+        tokens("s( a b c )"): True,
+    }
+    merged = {option.tree for option in take_aways(tokens("s( a f( s( b c ) ) d )")) if option.dissolves}
+    assert merged == {tokens("s( a b c d )")}  # the child's children join a parent of its kind
+    assert {o.tree for o in take_aways(tokens("f( s( b c ) )")) if o.dissolves} == {tokens("s( b c )")}
+    assert one_child_nodes(tokens("s( a f( s( b c ) ) f( d ) )")) == 2 and one_child_nodes(tokens(FIG1)) == 0
+
+
+def scorer_for(faults: str):
+    task = PickPlaceTask(1)
+    score = make_task_scorer(task, faults, seed=7)
+
+    def score_on(trees: list[Tree], base: int, count: int) -> list[list[float]]:
+        values, _ = score([tree for tree in trees for _ in range(count)], [base + k for k in range(count)] * len(trees))
+        return [list(values[k : k + count]) for k in range(0, len(values), count)]
+
+    vocabulary = task.pools["scenario1"].vocabulary
+    return score_on, StructureChecker(vocabulary.conditions, vocabulary.actions)
+
+
+def test_a_stray_leaf_and_a_one_child_node_are_taken_away_and_nothing_else() -> None:
+    cluttered = tokens(FIG1.replace("s( tuck move_pick0 )", "s( tuck tuck move_pick0 )").replace(
+        "down pick", "f( down ) pick"))
+    score_on, checker = scorer_for("deterministic")
+    result = tidy(cluttered, score_on, checker, base=0, count=1)
+    assert result.tree == tokens(FIG1) and result.edits == 2
+    again = tidy(tokens(FIG1), score_on, checker, base=0, count=1)
+    assert again.tree == tokens(FIG1) and again.edits == 0 and again.episodes == len(take_aways(tokens(FIG1))) + 1
+
+
+def test_under_faults_only_gains_beyond_two_standard_errors_count() -> None:
+    """At stoch3 a second ``localise`` in a row costs its time in every episode: it goes. A
+    second ``tuck`` gains nothing a paired comparison of 20 000 episodes can tell from
+    noise (-0.16 +- 1.4 here): it stays."""
+    score_on, checker = scorer_for("stoch3")
+    doubled = tokens(FIG1.replace("localise", "localise localise"))
+    result = tidy(doubled, score_on, checker, base=1000, count=20_000)
+    assert result.tree == tokens(FIG1) and result.edits == 1
+    tucked = tokens(FIG1.replace("s( tuck move_pick0 )", "s( tuck tuck move_pick0 )"))
+    assert tidy(tucked, score_on, checker, base=1000, count=20_000).tree == tucked
+
+
+def test_the_default_search_tidies_its_reported_tree_and_records_it() -> None:
+    config = make_config({})
+    assert config.tidy_episodes == 20_000
+    assert make_config({"preset": "plan-alternatives-racing-polish-branches"}).tidy_episodes == 0
