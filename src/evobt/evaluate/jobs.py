@@ -24,30 +24,28 @@ MIN_PIECE = 16
 
 @dataclass(frozen=True)
 class ScoringJob:
-    """What a worker needs to score a run's episodes: the task, its fault level, the engine.
+    """What a worker needs to score a run's episodes: the task and the engine.
 
     ``task_bytes`` is the pickled task; when the task cannot be pickled it is ``None``
-    and workers load the task by ``task_name``. The seed comes with each piece, since a
-    run scores its learning and its fresh episodes with different seeds."""
+    and workers load the task by ``task_name``. The fault level and the seed come with
+    each piece (a :data:`Stream`), since a run scores its learning and its fresh episodes
+    with different seeds, and a confirmation at more than one level."""
 
     task_name: str
     task_bytes: bytes | None
-    faults: str
     engine: str
     task_options: tuple[tuple[str, Any], ...] = ()
     """What the task is made with when made by name (a scenario, say)."""
 
     @classmethod
-    def of(
-        cls, task: Task, task_name: str, faults: str, engine: str, options: dict[str, Any] | None = None
-    ) -> ScoringJob:
+    def of(cls, task: Task, task_name: str, engine: str, options: dict[str, Any] | None = None) -> ScoringJob:
         try:
             data: bytes | None = pickle.dumps(task)
         except Exception:  # a lambda or an open file among its attributes: workers import it by name
             data = None
         if data is None and ":" not in task_name:
             raise EvobtError(f"task {task_name!r} cannot reach worker processes: it cannot be pickled")
-        return cls(task_name, data, faults, engine, tuple(sorted((options or {}).items())))
+        return cls(task_name, data, engine, tuple(sorted((options or {}).items())))
 
     def load_task(self) -> Task:
         if self.task_bytes is not None:
@@ -56,10 +54,13 @@ class ScoringJob:
 
         return load_task(self.task_name, check=False, **dict(self.task_options))
 
-    def scorer(self, task: Task, seed: int) -> BatchScorer:
-        return make_task_scorer(task, self.faults, seed, self.engine)
+    def scorer(self, task: Task, stream: Stream) -> BatchScorer:
+        faults, seed = stream
+        return make_task_scorer(task, faults, seed, self.engine)
 
 
+Stream = tuple[str, int]
+"""The fault level and the seed of a run's episodes: episode ``k`` draws from ``(seed, k)``."""
 Piece = tuple[Sequence[Tree], Sequence[int]]
 Result = tuple[list[float], list[bool]]
 
@@ -72,7 +73,7 @@ class Pool(Protocol):
 
     def start(self) -> None: ...
 
-    def score(self, seed: int, pieces: list[Piece]) -> list[Result]: ...
+    def score(self, stream: Stream, pieces: list[Piece]) -> list[Result]: ...
 
     def close(self) -> None: ...
 

@@ -30,7 +30,7 @@ from multiprocessing.process import BaseProcess
 from typing import Any
 
 from evobt.errors import EvobtError
-from evobt.evaluate.jobs import Piece, Result, ScoringJob
+from evobt.evaluate.jobs import Piece, Result, ScoringJob, Stream
 from evobt.gp.cache import BatchScorer
 
 MAX_DEATHS = 3
@@ -64,7 +64,7 @@ def serve(connection: Connection, job_bytes: bytes, parent: int) -> None:
         connection.send(("error", _one_line(exc)))
         return
     connection.send(("ready", os.getpid()))
-    scorers: dict[int, BatchScorer] = {}
+    scorers: dict[Stream, BatchScorer] = {}
     while True:
         try:
             message = connection.recv()
@@ -72,11 +72,11 @@ def serve(connection: Connection, job_bytes: bytes, parent: int) -> None:
             return
         if message is None:
             return
-        index, seed, genomes, episodes = message
+        index, stream, genomes, episodes = message
         try:
-            scorer = scorers.get(seed)
+            scorer = scorers.get(stream)
             if scorer is None:
-                scorer = scorers[seed] = job.scorer(task, seed)
+                scorer = scorers[stream] = job.scorer(task, stream)
             fitness, completed = scorer(genomes, episodes)
             connection.send(("done", index, list(fitness), list(completed)))
         except Exception as exc:
@@ -151,16 +151,16 @@ class LocalPool:
     def pids(self) -> list[int]:
         return [worker.process.pid for worker in self._workers if worker.process.pid is not None]
 
-    def score(self, seed: int, pieces: list[Piece]) -> list[Result]:
+    def score(self, stream: Stream, pieces: list[Piece]) -> list[Result]:
         """Each piece's results, in order; a worker that dies is replaced and its piece redone."""
         self.start()
         try:
-            return self._score(seed, pieces)
+            return self._score(stream, pieces)
         except BaseException:
             self.close()  # pieces still under way would answer the next batch
             raise
 
-    def _score(self, seed: int, pieces: list[Piece]) -> list[Result]:
+    def _score(self, stream: Stream, pieces: list[Piece]) -> list[Result]:
         waiting = deque(range(len(pieces)))
         results: list[Result | None] = [None] * len(pieces)
         deaths = [0] * len(pieces)
@@ -172,7 +172,7 @@ class LocalPool:
                 genomes, episodes = pieces[index]
                 busy[worker] = index
                 with contextlib.suppress(OSError):  # a dead worker shows on its sentinel below
-                    worker.connection.send((index, seed, list(genomes), list(episodes)))
+                    worker.connection.send((index, stream, list(genomes), list(episodes)))
             signalled = set(wait([item for worker in busy for item in (worker.connection, worker.process.sentinel)]))
             for worker in [worker for worker in busy if {worker.connection, worker.process.sentinel} & signalled]:
                 message = self._receive(worker)

@@ -18,14 +18,11 @@ from collections import Counter
 from typing import Any
 
 from evobt.errors import EvobtError
-from evobt.evaluate.jobs import Piece, Result, ScoringJob
+from evobt.evaluate.jobs import Piece, Result, ScoringJob, Stream
 from evobt.gp.cache import BatchScorer
 
 MAX_RETRIES = 3
 """Times Ray runs a piece again after its worker process or node died."""
-
-_LOADED: dict[tuple[str, int], BatchScorer] = {}
-"""In a Ray worker process: the scorers it has made, by job and seed."""
 
 
 def check_reachable(address: str) -> None:
@@ -77,27 +74,32 @@ def connect(address: str | None, cpus: int) -> bool:
     return True
 
 
-def score_piece(job_id: str, job_bytes: bytes, seed: int, genomes: list, episodes: list) -> tuple:
-    """One piece in a Ray worker process: its results and the node that ran it."""
+_TASKS: dict[str, tuple[ScoringJob, Any]] = {}
+"""In a Ray worker process: the jobs it has loaded and their tasks, by job."""
+_SCORERS: dict[tuple[str, Stream], BatchScorer] = {}
+"""In a Ray worker process: the scorers it has made, by job and stream."""
+
+
+def score_piece(job_id: str, job_bytes: bytes, stream: Stream | None, genomes: list, episodes: list) -> tuple:
+    """One piece in a Ray worker process: its results and the node that ran it (with no
+    stream, only the task is loaded: the check that it reaches the workers)."""
     import pickle
 
     import ray
 
-    scorer = _LOADED.get((job_id, seed))
-    if scorer is None:
-        job: ScoringJob = pickle.loads(job_bytes)
-        scorer = _LOADED[(job_id, seed)] = job.scorer(_task(job_id, job), seed)
-    fitness, completed = scorer(genomes, episodes)
-    return list(fitness), list(completed), ray.get_runtime_context().get_node_id()
-
-
-_TASKS: dict[str, Any] = {}
-
-
-def _task(job_id: str, job: ScoringJob) -> Any:
     if job_id not in _TASKS:
-        _TASKS[job_id] = job.load_task()
-    return _TASKS[job_id]
+        job: ScoringJob = pickle.loads(job_bytes)
+        _TASKS[job_id] = (job, job.load_task())
+    node = ray.get_runtime_context().get_node_id()
+    if stream is None:
+        return [], [], node
+    key = (job_id, (str(stream[0]), int(stream[1])))  # a list when it came through Ray's serialiser
+    scorer = _SCORERS.get(key)
+    if scorer is None:
+        job, task = _TASKS[job_id]
+        scorer = _SCORERS[key] = job.scorer(task, key[1])
+    fitness, completed = scorer(genomes, episodes)
+    return list(fitness), list(completed), node
 
 
 class RayPool:
@@ -132,15 +134,15 @@ class RayPool:
     def _check_loads(self, ray: Any) -> None:
         """Load the task in one worker before any work, so a task no worker can load stops the run at once."""
         try:
-            ray.get(self._remote.remote(self._job_id, self._job_ref, 0, [], []))
+            ray.get(self._remote.remote(self._job_id, self._job_ref, None, [], []))
         except ray.exceptions.RayTaskError as exc:
             raise EvobtError(f"task {self.job.task_name!r} cannot be loaded in a Ray worker: {_cause(exc)}") from None
 
-    def score(self, seed: int, pieces: list[Piece]) -> list[Result]:
+    def score(self, stream: Stream, pieces: list[Piece]) -> list[Result]:
         self.start()
         ray = import_ray()
         refs = [
-            self._remote.remote(self._job_id, self._job_ref, seed, list(genomes), list(episodes))
+            self._remote.remote(self._job_id, self._job_ref, stream, list(genomes), list(episodes))
             for genomes, episodes in pieces
         ]
         try:

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from evobt.errors import EvobtError
-from evobt.evaluate.jobs import MIN_PIECE, Pool, ScoringJob, cut
+from evobt.evaluate.jobs import MIN_PIECE, Pool, ScoringJob, Stream, cut
 from evobt.evaluate.scoring import make_task_scorer
 from evobt.genome.tokens import Tree
 from evobt.gp.cache import BatchScorer
@@ -83,7 +83,8 @@ class WorkerScorer:
     """A batch scorer of one run that sends its larger batches to a pool of workers."""
 
     local: BatchScorer
-    seed: int
+    stream: Stream
+    """The fault level and seed of the episodes this scorer scores."""
     workers: Workers
     seconds_per_episode: float = 0.0
     """The estimate that decides where a batch runs (0: unknown yet, score at home)."""
@@ -116,7 +117,7 @@ class WorkerScorer:
         pool = self.pool
         pool.start()  # a cluster's size is known once joined
         ranges = cut(count, pool.size * PIECES_PER_WORKER)
-        results = pool.score(self.seed, [(genomes[a:b], episodes[a:b]) for a, b in ranges])
+        results = pool.score(self.stream, [(genomes[a:b], episodes[a:b]) for a, b in ranges])
         self._learn((time.perf_counter() - started) * pool.size / max(count, 1))
         self.sent_batches += 1
         fitness: list[float] = []
@@ -136,9 +137,9 @@ class WorkerScorer:
         """Where the run's batches went, for ``meta.json``."""
         return {**self.workers.report(), "batches_sent": self.sent_batches, "batches_at_home": self.home_batches}
 
-    def with_seed(self, seed: int, local: BatchScorer) -> WorkerScorer:
-        """The same workers for another seed (a run's fresh episodes)."""
-        return WorkerScorer(local, seed, self.workers, self.seconds_per_episode)
+    def for_stream(self, stream: Stream, local: BatchScorer) -> WorkerScorer:
+        """The same workers for other episodes (a run's fresh ones, another fault level)."""
+        return WorkerScorer(local, stream, self.workers, self.seconds_per_episode)
 
 
 def make_run_scorer(config: LearnConfig, task: Task, engine: str = "auto") -> BatchScorer:
@@ -148,8 +149,9 @@ def make_run_scorer(config: LearnConfig, task: Task, engine: str = "auto") -> Ba
     workers = config.workers or available_cores()
     if config.executor == "local" and workers < 2:
         return local
-    job = ScoringJob.of(task, config.task, config.faults, engine, scenario_options(config.scenario, config.delta))
-    return WorkerScorer(local, config.seed, Workers(job, workers, config.executor, config.ray_address))
+    job = ScoringJob.of(task, config.task, engine, scenario_options(config.scenario, config.delta))
+    workers_of_run = Workers(job, workers, config.executor, config.ray_address)
+    return WorkerScorer(local, (config.faults, config.seed), workers_of_run)
 
 
 def make_pool(job: ScoringJob, workers: int, executor: str = "local", address: str = "") -> Pool:

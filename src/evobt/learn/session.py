@@ -356,7 +356,7 @@ class LearningSession:
             seed = final_episode_seed(self.config.seed)
             score = make_task_scorer(self.task, self.config.faults, seed, self.engine)
             if isinstance(self.scorer, WorkerScorer):
-                score = self.scorer.with_seed(seed, score)
+                score = self.scorer.for_stream((self.config.faults, seed), score)
             count = self.config.final_episodes
             values, completed = score([best] * count, range(count))
             write_final(path / "final.json", best, list(values), list(completed), self.config.faults, seed)
