@@ -48,6 +48,15 @@ def register(commands: argparse._SubParsersAction) -> None:
         help="stop evolving after this wall time (90s, 15m, 2h); the final choice still runs, polishing starts no "
         "round after it. The run then depends on the machine's speed",
     )
+    parser.add_argument(
+        "--confirm", metavar="TASK",
+        help="also play the final candidates in TASK (mujoco: the physics simulator) and report the best that "
+        "holds there: success no lower than in the state machine by more than 0.1",
+    )
+    parser.add_argument(
+        "--confirm-in-episodes", type=whole_number(1, 100_000), metavar="N",
+        help="episodes per candidate and level in the --confirm task (default 20)",
+    )
     add_worker_options(parser, "the run's episodes")
     parser.add_argument(
         "--preset",
@@ -82,6 +91,10 @@ def run(args: argparse.Namespace) -> int:
     given = {name: getattr(args, name) for name in CONFIG_FLAGS if getattr(args, name) is not None}
     if args.time_limit is not None:
         given["time_limit_s"] = args.time_limit
+    if args.confirm is not None:
+        given["confirm_in"] = args.confirm
+    if args.confirm_in_episodes is not None:
+        given["confirm_in_episodes"] = args.confirm_in_episodes
     execution = worker_values(args)
     if args.resume is not None:
         if given or args.config or args.out or args.init:

@@ -80,8 +80,9 @@ class Pool(Protocol):
     def report(self) -> dict[str, Any]: ...
 
 
-def cut(count: int, pieces: int) -> list[tuple[int, int]]:
-    """``pieces`` ranges of nearly equal size covering ``range(count)``, in order."""
-    pieces = max(1, min(pieces, count // MIN_PIECE or 1))
+def cut(count: int, pieces: int, smallest: int = MIN_PIECE) -> list[tuple[int, int]]:
+    """``pieces`` ranges of nearly equal size covering ``range(count)``, in order, each of at
+    least ``smallest`` requests where there are enough."""
+    pieces = max(1, min(pieces, count // smallest or 1))
     bounds = [count * k // pieces for k in range(pieces + 1)]
     return list(zip(bounds[:-1], bounds[1:], strict=True))

@@ -39,6 +39,8 @@ from evobt.tasks.registry import scenario_options
 
 MIN_PARALLEL_SECONDS = 0.02
 """A batch goes to the workers only when one process would take longer than this."""
+EXPENSIVE_EPISODE_S = 0.001
+"""An episode that takes longer (or whose cost is not known yet) may travel alone in a piece."""
 PIECES_PER_WORKER = 4
 """Pieces a batch is cut into per worker, so that a slow piece does not keep the others idle."""
 
@@ -116,7 +118,8 @@ class WorkerScorer:
         started = time.perf_counter()
         pool = self.pool
         pool.start()  # a cluster's size is known once joined
-        ranges = cut(count, pool.size * PIECES_PER_WORKER)
+        cheap = 0 < self.seconds_per_episode < EXPENSIVE_EPISODE_S
+        ranges = cut(count, pool.size * PIECES_PER_WORKER, MIN_PIECE if cheap else 1)
         results = pool.score(self.stream, [(genomes[a:b], episodes[a:b]) for a, b in ranges])
         self._learn((time.perf_counter() - started) * pool.size / max(count, 1))
         self.sent_batches += 1

@@ -100,6 +100,13 @@ class LearnConfig:
     # the plan (start_from_plan, --init plan) tries in turn the uncertain actions that make a
     # condition true (scenario 2: each table); false, the first of them only
     plan_alternatives: bool = False
+    # the final candidates are also played in the task confirm_in (a detailed simulator such
+    # as "mujoco"; empty: none), confirm_in_episodes episodes each at each level checked; the
+    # reported tree is the best that holds there (success no lower by more than confirm_in_slack)
+    confirm_in: str = ""
+    confirm_in_episodes: int = 20
+    confirm_in_slack: float = 0.1
+    confirm_in_candidates: int = 5
     # the reported tree is tidied (evobt.gp.racing.tidy): every edit that only takes away is
     # judged on tidy_episodes common episodes (0: no tidying)
     tidy_episodes: int = 0
@@ -189,9 +196,13 @@ class LearnConfig:
                      "tidy_episodes"):
             if name in values and not values[name]:
                 del values[name]
+        if not values["confirm_in"]:
+            for name in CONFIRM_IN_FIELDS:
+                del values[name]
         return values
 
 
+CONFIRM_IN_FIELDS = ("confirm_in", "confirm_in_episodes", "confirm_in_slack", "confirm_in_candidates")
 POLISH_FIELDS = (
     "polish_edits", "polish_share", "polish_screen", "polish_check", "polish_shortlist", "polish_branches",
     "polish_quick_screen",
@@ -311,6 +322,14 @@ def _check_racing(config: LearnConfig) -> None:
         raise EvobtError(f"polish_quick_screen must be from 0 (none) to 10000000, not {config.polish_quick_screen}")
     if not 0 <= config.stop_patience <= 1000:
         raise EvobtError(f"stop_patience must be from 0 (never stop early) to 1000, not {config.stop_patience}")
+    if not isinstance(config.confirm_in, str):
+        raise EvobtError("confirm_in must be the name of a task, such as 'mujoco'")
+    if not 1 <= config.confirm_in_episodes <= 100_000:
+        raise EvobtError(f"confirm_in_episodes must be from 1 to 100000, not {config.confirm_in_episodes}")
+    if not 0 <= config.confirm_in_slack <= 1:
+        raise EvobtError(f"confirm_in_slack={config.confirm_in_slack} is outside [0, 1]")
+    if not 1 <= config.confirm_in_candidates <= 1000:
+        raise EvobtError(f"confirm_in_candidates must be from 1 to 1000, not {config.confirm_in_candidates}")
     if not 0 <= config.tidy_episodes <= 10_000_000:
         raise EvobtError(f"tidy_episodes must be from 0 (no tidying) to 10000000, not {config.tidy_episodes}")
     if config.stop_min_generations < 0:

@@ -57,7 +57,8 @@ class Conclusion:
     ``episodes`` is the number of episodes the estimate rests on, and ``interval`` a
     95 % interval of the mean (None when the estimate is the search's own running mean,
     as in the paper's GP). ``extra_episodes`` counts episodes spent after evolution
-    (final selection, simplification, confirmation).
+    (final selection, simplification, confirmation). ``runners_up`` are the next best
+    trees of the final choice, best first, for a confirmation elsewhere to fall back on.
     """
 
     tree: Tree
@@ -68,6 +69,7 @@ class Conclusion:
     success_interval: tuple[float, float] | None = None
     extra_episodes: int = 0
     stages: dict[str, Any] = field(default_factory=dict)
+    runners_up: tuple[Tree, ...] = ()
 
 
 class Search(Protocol):

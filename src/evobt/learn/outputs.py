@@ -6,6 +6,7 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from evobt.genome.forms import tree_to_text
 from evobt.genome.tokens import Tree
@@ -41,7 +42,17 @@ def write_best(path: Path, conclusion: Conclusion, generation: int) -> None:
     atomic_write_text(path, json.dumps(body, indent=2) + "\n")
 
 
-def write_final(path: Path, tree: Tree, fitness: list[float], completed: list[bool], faults: str, seed: int) -> None:
+def write_final(
+    path: Path,
+    tree: Tree,
+    fitness: list[float],
+    completed: list[bool],
+    faults: str,
+    seed: int,
+    confirmation: dict[str, Any] | None = None,
+) -> None:
+    """The reported tree on fresh episodes; with a confirmation in a detailed simulator,
+    its success there and in the state machine, level by level, with their intervals."""
     successes = sum(completed)
     low, high = wilson_interval(successes, len(completed))
     body = {
@@ -53,6 +64,11 @@ def write_final(path: Path, tree: Tree, fitness: list[float], completed: list[bo
         "success_rate": successes / len(completed),
         "success_ci95": [low, high],
     }
+    if confirmation is not None:
+        body["confirmed_in"] = {
+            "task": confirmation["task"], "holds": confirmation["holds"], "repaired": confirmation["repaired"],
+            "levels": confirmation["chosen"]["levels"],
+        }
     atomic_write_text(path, json.dumps(body, indent=2) + "\n")
 
 

@@ -23,7 +23,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -126,6 +126,10 @@ class LearningSession:
         self.checkpoint_seconds = checkpoint_seconds
         self.on_generation = on_generation
         self.task = config.load_task()
+        if config.confirm_in:
+            from evobt.learn.confirm import detailed_task
+
+            detailed_task(config)  # a detailed simulator that cannot play the run's trees: refused before any work
         vocabulary = self.task.pools[config.pool].vocabulary
         self.scorer = make_run_scorer(config, self.task, engine)
         self.search = make_search(config, vocabulary.conditions, vocabulary.actions, self.scorer)
@@ -137,6 +141,8 @@ class LearningSession:
         self.log = checkpoint.AppendOnlyFile(folder.log)
         self.history = checkpoint.AppendOnlyFile(folder.history)
         self._last_best: tuple[str, ...] = ()
+        self.confirmation: dict[str, Any] | None = None
+        """What the confirmation in a detailed simulator found (``confirm_in``), once made."""
 
     # ----- starting -----
 
@@ -311,6 +317,8 @@ class LearningSession:
             try:
                 interrupt.raise_now()
                 conclusion = self.search.conclude(state, progress.stage, self.out_of_time)
+                if self.config.confirm_in:
+                    conclusion = self._confirm_in_detail(conclusion, progress.stage)
             except KeyboardInterrupt:
                 progress.close()
                 self._mark_interrupted()
@@ -336,6 +344,27 @@ class LearningSession:
             state.cache.episodes + conclusion.extra_episodes, True, conclusion.interval,
         )
 
+    def _confirm_in_detail(self, conclusion: Conclusion, tell: Callable[[str], None]) -> Conclusion:
+        """The reported tree among the final candidates that holds in ``confirm_in`` too
+        (:mod:`evobt.learn.confirm`), with its state-machine estimate on the confirmation episodes."""
+        from evobt.gp.racing.final_choice import confirmed_estimate
+        from evobt.gp.structure import StructureChecker
+        from evobt.learn.confirm import confirm_in_detail
+
+        vocabulary = self.task.pools[self.config.pool].vocabulary
+        checker = StructureChecker(vocabulary.conditions, vocabulary.actions)
+        candidates = list(dict.fromkeys([conclusion.tree, *conclusion.runners_up]))
+        result = confirm_in_detail(self.config, self.task, candidates, checker, self.engine, tell)
+        self.confirmation = result.as_dict(self.config.confirm_in_slack)
+        chosen = result.chosen.tree
+        spent = conclusion.extra_episodes + result.machine_episodes
+        if chosen != conclusion.tree:
+            estimate = confirmed_estimate(chosen, self.scorer, self.config.confirm_episodes)
+            conclusion = replace(estimate, stages=conclusion.stages, runners_up=conclusion.runners_up)
+            spent += self.config.confirm_episodes
+        stages = {**conclusion.stages, "confirmed_in": self.confirmation}
+        return replace(conclusion, extra_episodes=spent, stages=stages)
+
     def _mark_interrupted(self) -> None:
         meta = self.folder.read_meta()
         meta.update(status="interrupted", interrupted=_now())
@@ -359,7 +388,8 @@ class LearningSession:
                 score = self.scorer.for_stream((self.config.faults, seed), score)
             count = self.config.final_episodes
             values, completed = score([best] * count, range(count))
-            write_final(path / "final.json", best, list(values), list(completed), self.config.faults, seed)
+            write_final(path / "final.json", best, list(values), list(completed), self.config.faults, seed,
+                        self.confirmation)
 
     def _meta(self, status: str) -> dict[str, object]:
         return {

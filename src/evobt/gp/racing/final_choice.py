@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 
 from evobt.genome.tokens import Tree, tree_length
 from evobt.gp.cache import BatchScorer
@@ -43,6 +44,18 @@ POLISH_CHECK_BASE = 1 << 42
 """Episode indices of the polishing's checks: used nowhere else."""
 TIDY_BASE = 5 << 40
 """Episode indices of tidying: used nowhere else."""
+
+
+def confirmed_estimate(tree: Tree, scorer: BatchScorer, count: int) -> Conclusion:
+    """``tree`` on the ``count`` confirmation episodes: the mean with its 95 % interval and
+    the success rate with its Wilson interval, as a run reports them."""
+    fitness, completed = scorer([tree] * count, [CONFIRM_BASE + k for k in range(count)])
+    mean, half = mean_and_margin(list(fitness))
+    successes = sum(completed)
+    return Conclusion(
+        tree, mean, count, interval=(mean - half, mean + half), success_rate=successes / count,
+        success_interval=wilson_interval(successes, count),
+    )
 
 
 class FinalChoice:
@@ -116,18 +129,12 @@ class FinalChoice:
             spent += tidied.episodes
         confirm = config.confirm_episodes
         tell(f"confirming the chosen tree ({tree_length(tree)} nodes) on {confirm} further unseen episodes")
-        [(values, completed)] = self.score_on([tree], CONFIRM_BASE, confirm)
-        spent += confirm
-        fitness, half = mean_and_margin(values)
-        successes = sum(completed)
-        return Conclusion(
-            tree,
-            fitness,
-            confirm,
-            interval=(fitness - half, fitness + half),
-            success_rate=successes / confirm,
-            success_interval=wilson_interval(successes, confirm),
-            extra_episodes=spent,
+        confirmed = confirmed_estimate(tree, self.scorer, confirm)
+        ranked = sorted(range(len(candidates)), key=lambda index: -means[index])
+        return replace(
+            confirmed,
+            extra_episodes=spent + confirm,
+            runners_up=tuple(candidates[index] for index in ranked if candidates[index] != tree),
             stages={
                 "candidates": len(candidates),
                 "selection_episodes": count,
