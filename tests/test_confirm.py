@@ -23,7 +23,8 @@ from evobt.tasks.base import EpisodeOutcome
 from evobt.tasks.pickplace.task import PickPlaceTask
 from support import run_cli
 
-FIG1 = tuple(["f(", "task_done?", "s(", "localise", "up", "f(", "have_block?", "s(", "tuck", "move_pick0", ")", ")", "down", "pick", "move_place", "place", ")", ")"])
+FIG1_TEXT = "f( task_done? s( localise up f( have_block? s( tuck move_pick0 ) ) down pick move_place place ) )"
+FIG1 = tuple(FIG1_TEXT.split())
 TWICE = FIG1[:3] + ("localise",) + FIG1[3:]
 
 
