@@ -12,6 +12,7 @@ import pytest
 from PIL import Image
 
 from evobt.interop.agreement import REFERENCE_SOLUTIONS
+from support import run_cli
 
 FIG1_TEXT = REFERENCE_SOLUTIONS[0][0]
 FIG1 = tuple(FIG1_TEXT.split())
@@ -127,3 +128,18 @@ def test_writing_to_a_missing_folder_is_one_error_line(tmp_path: Path) -> None:
     done = evobt("export", FIG1_TEXT, "-o", str(tmp_path / "no" / "tree.svg"))
     assert done.returncode == 2
     assert done.stderr.startswith("error: cannot write")
+
+
+def test_a_run_folder_gives_its_reported_tree(tmp_path: Path) -> None:
+    from evobt.gp.config import make_config
+    from evobt.learn import learn
+
+    run = tmp_path / "run"
+    learn(make_config({"preset": "paper", "faults": "deterministic", "generations": 3, "final_episodes": 1}), run,
+          quiet=True)
+    tree = json.loads((run / "best.json").read_text())["text"]
+    assert run_cli("export", str(run), "-o", str(tmp_path / "tree.xml"))[0] == 0
+    assert run_cli("export", tree, "-o", str(tmp_path / "same.xml"))[0] == 0
+    assert (tmp_path / "tree.xml").read_text() == (tmp_path / "same.xml").read_text()
+    code, err = run_cli("show", str(tmp_path))
+    assert code == 2 and "without a readable best.json" in err

@@ -1,5 +1,6 @@
 """Where ``export`` and ``show`` read their one tree from: TREE or ``--input FILE``.
 
+TREE is a tree in text or JSON form, or a run folder (its reported tree, ``best.json``).
 A file holds one tree in text form (over any number of lines, ``#`` starts a comment
 line), in JSON form, or as BehaviorTree.CPP XML (recognised by its leading ``<``).
 """
@@ -7,6 +8,7 @@ line), in JSON form, or as BehaviorTree.CPP XML (recognised by its leading ``<``
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -18,7 +20,7 @@ from evobt.tasks.pickplace.behaviors import VOCABULARY
 
 
 def add_tree_source(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("tree", nargs="?", help="a tree, in text or JSON form")
+    parser.add_argument("tree", nargs="?", help="a tree, in text or JSON form, or a run folder (its best tree)")
     parser.add_argument("--input", metavar="FILE", help="a file with one tree (text, JSON or BT.CPP XML); - for stdin")
 
 
@@ -53,9 +55,21 @@ def parse_tree_file(name: str, data: bytes) -> Tree:
         raise EvobtError(f"{name}: {exc}") from None
 
 
+def run_folder_tree(folder: Path) -> Tree:
+    """The tree a run folder reports (``best.json``)."""
+    path = folder / "best.json"
+    try:
+        tokens = json.loads(path.read_text(encoding="utf-8"))["tokens"]
+    except (OSError, ValueError, KeyError, TypeError):
+        raise EvobtError(f"{folder} is a folder without a readable best.json (not a finished run?)") from None
+    return read_tree(json.dumps(tokens), VOCABULARY)
+
+
 def tree_from_args(args: argparse.Namespace) -> Tree:
     if (args.tree is None) == (args.input is None):
         raise EvobtError("give either a TREE or --input FILE")
     if args.tree is not None:
+        if Path(args.tree).is_dir():
+            return run_folder_tree(Path(args.tree))
         return read_tree(args.tree, VOCABULARY)
     return parse_tree_file(args.input, read_bytes(args.input))
