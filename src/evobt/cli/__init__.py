@@ -16,7 +16,9 @@ from typing import NoReturn
 from evobt import __version__
 from evobt.errors import EvobtError
 
-COMMAND_MODULES = ("evaluate", "learn", "plan", "experiment", "bench", "export", "import_", "show", "transfer")
+COMMAND_MODULES = (
+    "evaluate", "learn", "plan", "trace", "experiment", "bench", "export", "import_", "show", "transfer",
+)
 
 
 class OneLineParser(argparse.ArgumentParser):
