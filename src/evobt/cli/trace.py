@@ -48,6 +48,8 @@ def _outputs(args: argparse.Namespace) -> list[Path]:
             raise EvobtError(f"cannot write {path}: no such directory")
     if args.sim == "mujoco" and any(path.suffix == ".btlog" for path in paths):
         raise EvobtError("a .btlog records BehaviorTree.CPP playing the task's own simulator, not MuJoCo")
+    if args.sim == "mujoco" and args.task != "pickplace":
+        raise EvobtError("--sim mujoco plays the pickplace task only")
     return paths
 
 
@@ -64,8 +66,6 @@ def run(args: argparse.Namespace) -> int:
     tree = read_tree(args.tree, task.vocabulary)
     faults = args.faults or ("deterministic" if args.task == "pickplace" else task.default_faults)
     if args.sim == "mujoco":
-        if args.task != "pickplace":
-            raise EvobtError("--sim mujoco plays the pickplace task only")
         from evobt.sims.mujoco_trace import trace_mujoco
 
         trace = trace_mujoco(tree, args.scenario or 1, faults, args.seed, args.episode)

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 from evobt.engine.build import build_tree
 from evobt.engine.episode import EpisodeLimits, run_episode
+from evobt.engine.nodes import Behavior
 from evobt.genome.tokens import Tree
 from evobt.rng import RandomStream
 from evobt.sims.mujoco.behaviors import make_behavior
@@ -30,17 +31,29 @@ class MujocoOutcome:
 
 
 Observer = Callable[[MujocoWorld, str], None]
+LeafWrapper = Callable[[Behavior], Behavior]
+"""Wraps each leaf's behavior as the tree is built, in token order (``evobt trace`` watches leaves so)."""
 
 
 def play_mujoco(
-    tree: Tree, layout: list[int], faults: FaultLevel, stream: RandomStream, observer: Observer | None = None
+    tree: Tree,
+    layout: list[int],
+    faults: FaultLevel,
+    stream: RandomStream,
+    observer: Observer | None = None,
+    wrap_leaf: LeafWrapper | None = None,
 ) -> tuple[MujocoWorld, int]:
     """Run ``tree`` once in a fresh physics world; the final world and the ticks used."""
     w = MujocoWorld(layout, faults, stream)
     if observer is not None:
         w.observer = lambda label: observer(w, label)
         observer(w, "start")
-    root = build_tree(tree, lambda token: make_behavior(token, w))
+
+    def leaf(token: str) -> Behavior:
+        behavior = make_behavior(token, w)
+        return behavior if wrap_leaf is None else wrap_leaf(behavior)
+
+    root = build_tree(tree, leaf)
     ticks = run_episode(root, LIMITS)
     if observer is not None:
         observer(w, "done" if w.task_done() else "end")
