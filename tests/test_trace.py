@@ -4,6 +4,7 @@ engine's, what changed and why the episode ended are told right, and the outputs
 
 from __future__ import annotations
 
+import contextlib
 import io
 import subprocess
 import sys
@@ -16,6 +17,7 @@ from PIL import Image
 
 import evobt
 from evobt.bench.trees import FIG1, standard_trees
+from evobt.cli import main
 from evobt.engine.build import build_tree
 from evobt.engine.episode import EpisodeLimits, run_episode
 from evobt.engine.status import Status
@@ -301,3 +303,18 @@ def test_bad_input_is_one_error_line(args: list[str], message: str, tmp_path: Pa
 def test_a_malformed_tree_is_one_error_line() -> None:
     code, err = run_cli("trace", "s( localise", "--episode", "0")
     assert code == 2 and err.startswith("error: ") and err.count("\n") == 1
+
+
+def test_the_docs_show_what_the_command_prints(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    docs = (Path(__file__).resolve().parents[1] / "docs" / "trace.md").read_text(encoding="utf-8")
+    command, shown = docs.split("```sh\n", 1)[1].split("```", 1)[0], docs.split("```\ntick", 1)[1].split("```", 1)[0]
+    tree = command.split('T="', 1)[1].split('"', 1)[0]
+    assert '--faults stoch3 --episode 17 --output trace.png' in command
+    monkeypatch.chdir(tmp_path)
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert main(["trace", tree, "--faults", "stoch3", "--episode", "17", "--output", "trace.png"]) == 0
+    lines = printed.getvalue().splitlines()
+    for line in ("tick" + shown).splitlines():
+        assert line.strip() == "..." or line in lines, line
+    assert (tmp_path / "trace.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
