@@ -2,7 +2,9 @@
 
 A command line imports only the module of its own sub-command (and what that module
 uses), so that ``evobt learn`` does not pay for the imports of ``evobt experiment`` or
-``evobt transfer``; help and usage errors without a known sub-command load them all.
+``evobt transfer``. ``evobt --version``, ``evobt --help`` and a usage mistake before any
+sub-command import none of them: :data:`COMMANDS` holds each sub-command's one-line help
+(a test checks it against the help each module registers).
 """
 
 from __future__ import annotations
@@ -13,12 +15,27 @@ import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
-from evobt import __version__
 from evobt.errors import EvobtError
+from evobt.version import __version__
 
-COMMAND_MODULES = (
-    "evaluate", "learn", "plan", "trace", "experiment", "bench", "export", "import_", "show", "transfer",
-)
+COMMANDS = {
+    "evaluate": "score trees",
+    "learn": "learn a tree with genetic programming",
+    "plan": "plan a tree from preconditions and effects",
+    "trace": "play one episode tick by tick and show why it ends",
+    "experiment": "run one of the paper's experiments",
+    "bench": "measure evaluation and learning speed",
+    "export": "write a tree for other tools",
+    "import": "read a BehaviorTree.CPP XML tree",
+    "show": "print a tree as an indented tree",
+    "transfer": "run a tree in the MuJoCo simulator and compare with the state machine",
+}
+"""Sub-command -> its one-line help, in the order ``evobt --help`` lists them."""
+
+
+def module_name(command: str) -> str:
+    """The module of a sub-command (``import`` is a keyword: its module is ``import_``)."""
+    return f"evobt.cli.{command}_" if command == "import" else f"evobt.cli.{command}"
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -29,15 +46,17 @@ class OneLineParser(argparse.ArgumentParser):
 
 
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
-    """The parser of sub-command ``command`` alone if it is one, else of every sub-command."""
+    """The parser of sub-command ``command`` if it is one (its module imported), else the
+    list of every sub-command with its help line, none of their modules imported."""
     parser = OneLineParser(prog="evobt", description="Learn behavior trees with genetic programming.")
     parser.add_argument("--version", action="version", version=f"evobt {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     commands.required = True
-    modules = [name for name in COMMAND_MODULES if name.rstrip("_") == command] or COMMAND_MODULES
-    for name in modules:
-        module = importlib.import_module(f"evobt.cli.{name}")
-        module.register(commands)
+    if command in COMMANDS:
+        importlib.import_module(module_name(command)).register(commands)
+    else:
+        for name, line in COMMANDS.items():
+            commands.add_parser(name, help=line)
     return parser
 
 

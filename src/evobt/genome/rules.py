@@ -10,7 +10,6 @@ run's pool. Token positions in messages count from 0.
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Collection, Sequence
 
 from evobt.errors import TreeError
@@ -18,6 +17,8 @@ from evobt.genome.tokens import FALLBACK, SEQUENCE, UP, Vocabulary, is_control
 
 
 def _unknown_token_message(index: int, token: str, vocabulary: Vocabulary) -> str:
+    import difflib  # only for this message: a valid tree never needs it
+
     known = list(vocabulary.leaves) + [SEQUENCE, FALLBACK, UP]
     near = difflib.get_close_matches(token, known, n=1)
     hint = f"; did you mean {near[0]!r}?" if near else ""

@@ -12,7 +12,6 @@ evobt 0.1.0, whose presets never change) starts from its preset.
 
 from __future__ import annotations
 
-import difflib
 import functools
 import math
 import tomllib
@@ -297,6 +296,8 @@ def _check_racing(config: LearnConfig) -> None:
 
 
 def _suggest(key: str) -> str:
+    import difflib  # only for this message: a valid configuration never needs it
+
     near = difflib.get_close_matches(key, [f.name for f in fields(LearnConfig)], n=1)
     return f"; did you mean {near[0]!r}?" if near else ""
 

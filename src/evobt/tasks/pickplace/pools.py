@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import tomllib
 from functools import cache
-from importlib import resources
+from pathlib import Path
 
 from evobt.errors import EvobtError
 from evobt.genome.tokens import Vocabulary
@@ -15,7 +15,8 @@ __all__ = ["Pool", "default_pool_name", "pool", "pools"]
 
 @cache
 def pools() -> dict[str, Pool]:
-    text = resources.files("evobt.tasks.pickplace").joinpath("pools.toml").read_text(encoding="utf-8")
+    # Beside this module (importlib.resources would import tempfile, shutil and zipfile with it).
+    text = Path(__file__).with_name("pools.toml").read_text(encoding="utf-8")
     table = tomllib.loads(text)
     return {
         name: Pool(name, entry["description"], Vocabulary(tuple(entry["conditions"]), tuple(entry["actions"])))
