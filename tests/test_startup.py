@@ -1,7 +1,9 @@
-"""A run's fixed costs: what ``evobt learn`` imports, and its curve.png drawn without matplotlib."""
+"""Fixed costs: what ``evobt --version``, ``--help``, ``import evobt`` and a command import,
+what ``evobt learn`` imports, and its curve.png drawn without matplotlib."""
 
 from __future__ import annotations
 
+import contextlib
 import io
 import subprocess
 import sys
@@ -10,12 +12,14 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
+from evobt.cli import COMMANDS, build_parser, main, module_name
 from evobt.learn.curve import HEIGHT, LINE_COLOUR, WIDTH, nice_ticks, render_curve, tick_label
 
 # Each is imported by some command, never by a learning run.
 NOT_FOR_LEARNING = (
     "numpy", "matplotlib", "ray", "mujoco", "py_trees", "behaviortreepy", "multiprocessing", "defusedxml",
     "xml.sax.saxutils", "evobt.experiments", "evobt.bench", "evobt.interop", "evobt.sims", "evobt.cli.experiment",
+    "evobt.tasks.check", "evobt.evaluate.api", "importlib.resources", "tempfile", "zipfile", "difflib",
 )
 
 
@@ -31,10 +35,64 @@ def test_a_learning_run_imports_only_what_it_uses(tmp_path: Path) -> None:
     assert (tmp_path / "run" / "curve.png").stat().st_size > 0
 
 
-def test_help_without_a_command_still_lists_every_command() -> None:
-    done = subprocess.run([sys.executable, "-m", "evobt", "--help"], capture_output=True, text=True, check=True)
-    for command in ("evaluate", "learn", "experiment", "bench", "export", "import", "show", "transfer"):
-        assert f"    {command}" in done.stdout
+def _evobt_modules_after(code: str) -> list[str]:
+    probe = f"import sys\n{code}\nprint(sorted(m for m in sys.modules if m.startswith('evobt')))"
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60, check=True)
+    return eval(done.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.parametrize("flag", ["--version", "--help"])
+def test_version_and_help_import_no_command(flag: str) -> None:
+    code = f"from evobt.cli import main\ntry:\n    main([{flag!r}])\nexcept SystemExit:\n    pass"
+    assert _evobt_modules_after(code) == ["evobt", "evobt.cli", "evobt.errors", "evobt.evaluate", "evobt.gp",
+                                          "evobt.gp.compiled", "evobt.version"]
+
+
+def test_import_evobt_is_light_and_its_api_loads_on_use() -> None:
+    assert _evobt_modules_after("import evobt") == ["evobt", "evobt.evaluate", "evobt.gp", "evobt.gp.compiled",
+                                                    "evobt.version"]
+    probe = (
+        "import evobt\n"
+        "import evobt.learn.session\n"  # imports the evobt.evaluate sub-package's modules
+        "from evobt.evaluate import api\n"
+        "from evobt.tasks import check\n"
+        "from evobt.gp.compiled import compiled_module\n"
+        "print(evobt.evaluate is api.evaluate, evobt.Evaluation is api.Evaluation,\n"
+        "      evobt.check_task is check.check_task, compiled_module().__name__)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60, check=True)
+    assert done.stdout.split() == ["True", "True", "True", "evobt.fast.variation"]
+    with pytest.raises(AttributeError, match="has no attribute 'evaluat'"):
+        import evobt
+
+        evobt.evaluat  # noqa: B018
+
+
+def test_a_command_imports_its_own_module_only() -> None:
+    code = "from evobt.cli import main\nmain(['show', 's( localise pick )', '--ascii'])"
+    modules = set(_evobt_modules_after(code))
+    assert {module_name(command) for command in COMMANDS} & modules == {"evobt.cli.show"}
+    assert not {"evobt.gp.config", "evobt.fast.variation", "evobt.evaluate.api", "evobt.learn"} & modules
+
+
+def _words(text: str) -> str:
+    return " ".join(text.split())
+
+
+def test_help_lists_every_command_with_the_line_its_module_registers() -> None:
+    listing = _words(build_parser().format_help())
+    for command, line in COMMANDS.items():
+        assert f" {command} {line} " in listing, command
+        assert f" {command} {line} " in _words(build_parser(command).format_help()), command
+
+
+@pytest.mark.parametrize("command", list(COMMANDS))
+def test_each_command_answers_help(command: str) -> None:
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed), pytest.raises(SystemExit) as done:
+        main([command, "--help"])
+    assert done.value.code == 0
+    assert printed.getvalue().startswith(f"usage: evobt {command} ")
 
 
 def test_the_curve_is_a_png_with_its_line_inside_the_axes() -> None:
