@@ -13,6 +13,7 @@ import pytest
 from PIL import Image
 
 from evobt.cli import COMMANDS, build_parser, main, module_name
+from evobt.export.png_encoding import encode_png
 from evobt.learn.curve import HEIGHT, LINE_COLOUR, WIDTH, nice_ticks, render_curve, tick_label
 
 # Each is imported by some command, never by a learning run.
@@ -20,6 +21,7 @@ NOT_FOR_LEARNING = (
     "numpy", "matplotlib", "ray", "mujoco", "py_trees", "behaviortreepy", "multiprocessing", "defusedxml",
     "xml.sax.saxutils", "evobt.experiments", "evobt.bench", "evobt.interop", "evobt.sims", "evobt.cli.experiment",
     "evobt.tasks.check", "evobt.evaluate.api", "importlib.resources", "tempfile", "zipfile", "difflib",
+    "PIL.PngImagePlugin", "PIL.JpegImagePlugin",
 )
 
 
@@ -129,3 +131,15 @@ def test_ticks_are_round_and_labels_are_short() -> None:
     assert [tick_label(value, 50_000.0) for value in (0.0, 50_000.0, 250_000.0)] == ["0", "50k", "250k"]
     assert [tick_label(value, 2.5) for value in (-7.5, -5.0, -0.0)] == ["-7.5", "-5.0", "0"]
     assert tick_label(0.30000000000000004, 0.1) == "0.3"
+
+
+def test_pictures_are_written_as_png_with_every_pixel_kept() -> None:
+    image = Image.new("RGB", (37, 11), "#ffffff")
+    for x in range(37):
+        image.putpixel((x, x % 11), (x * 7 % 256, 255 - x, 3 * x))
+    data = encode_png(image)
+    back = Image.open(io.BytesIO(data))
+    assert back.format == "PNG" and back.mode == "RGB" and back.size == (37, 11)
+    assert back.tobytes() == image.tobytes()
+    with pytest.raises(ValueError, match="RGB pictures, not L"):
+        encode_png(Image.new("L", (2, 2)))

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 import math
 from collections.abc import Sequence
 
@@ -11,6 +10,7 @@ from PIL import Image, ImageDraw
 from evobt.errors import EvobtError
 from evobt.export.fonts import LABEL_SIZE, MARK_SIZE, font, label_width, mark_text
 from evobt.export.layout import Placed, layout
+from evobt.export.png_encoding import encode_png
 from evobt.export.style import EDGE_COLOUR, style_of
 
 MAX_PIXELS = 40_000_000
@@ -59,6 +59,4 @@ def render_png(tree: Sequence[str], scale: float = 2.0) -> bytes:
             draw.line([bottom, top], fill=EDGE_COLOUR, width=edge)
     for node in placed.nodes:
         _draw_node(draw, node, scale)
-    buffer = io.BytesIO()
-    image.save(buffer, format="PNG")  # optimize=True would make it 10 % smaller and four times slower to write
-    return buffer.getvalue()
+    return encode_png(image)

@@ -9,7 +9,6 @@ written as SVG by hand or as PNG with Pillow, in DejaVu Sans (see :mod:`evobt.ex
 
 from __future__ import annotations
 
-import io
 import math
 from dataclasses import dataclass
 from xml.sax.saxutils import escape
@@ -18,6 +17,7 @@ from evobt.engine.status import Status
 from evobt.errors import EvobtError
 from evobt.evaluate.trace import EpisodeTrace, Play
 from evobt.export.fonts import font
+from evobt.export.png_encoding import encode_png
 from evobt.export.style import FONT_FAMILY
 from evobt.genome.tokens import is_control
 
@@ -196,6 +196,4 @@ def trace_png(trace: EpisodeTrace, scale: float = PNG_SCALE) -> bytes:
     for label in drawing.labels:
         draw.text((label.x * scale, label.y * scale), label.text, fill=label.colour,
                   font=font(label.size * scale, label.bold), anchor=_PIL_ANCHORS[label.anchor])
-    buffer = io.BytesIO()
-    image.save(buffer, format="PNG")
-    return buffer.getvalue()
+    return encode_png(image)

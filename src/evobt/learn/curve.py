@@ -7,13 +7,13 @@ milliseconds. Experiment reports (one per experiment) still use matplotlib.
 
 from __future__ import annotations
 
-import io
 import math
 from collections.abc import Sequence
 
 from PIL import Image, ImageDraw
 
 from evobt.export.fonts import font
+from evobt.export.png_encoding import encode_png
 
 WIDTH, HEIGHT = 600, 400  # pixels, as matplotlib's 6 x 4 inches at 100 dpi were
 LEFT, RIGHT, TOP, BOTTOM = 78, 24, 36, 52  # margins around the plot
@@ -109,6 +109,4 @@ def render_curve(episodes: Sequence[int], fitness: Sequence[float], title: str) 
     draw.text(((LEFT + right) / 2, TOP - 8), title, fill=INK, font=font(TITLE_SIZE), anchor="md")
     label = _y_label("best fitness", TEXT_SIZE)
     image.paste(INK, (8, (TOP + bottom - label.height) // 2), label)
-    buffer = io.BytesIO()
-    image.save(buffer, format="PNG")
-    return buffer.getvalue()
+    return encode_png(image)
