@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import os
+
 import pytest
 
+os.environ.setdefault("MUJOCO_GL", "egl")  # before MuJoCo is first imported
 pytest.importorskip("mujoco")
 
 from evobt.engine.status import Status  # noqa: E402
