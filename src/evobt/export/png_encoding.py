@@ -2,8 +2,10 @@
 
 Pillow's own PNG writer first imports every image plugin it ships (BMP, GIF, JPEG, PPM)
 and tries five row filters per row; the pictures evobt draws are mostly flat colour,
-which compress as well without filtering. Writing them here takes half the time, gives
-files of about the same size, and leaves a learning run without those imports.
+which compress well without filtering. zlib's level 3 compresses a tree picture three
+times faster than its default 6 for files a third larger (34 kB against 24 kB; Pillow
+wrote 29 kB, in twice the time of level 6). A learning run draws two pictures and
+imports none of those plugins.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import zlib
 from PIL import Image
 
 SIGNATURE = b"\x89PNG\r\n\x1a\n"
-COMPRESSION = 6
+COMPRESSION = 3
 RGB_8_BITS = struct.pack(">BBBBB", 8, 2, 0, 0, 0)
 """Bit depth 8, colour type 2 (RGB), deflate, no filtering method variant, no interlace."""
 
