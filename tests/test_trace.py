@@ -22,7 +22,8 @@ from evobt.engine.build import build_tree
 from evobt.engine.episode import EpisodeLimits, run_episode
 from evobt.engine.status import Status
 from evobt.errors import EvobtError
-from evobt.evaluate.trace import LeafWatcher, leaf_tokens, root_status, trace_episode
+from evobt.evaluate.trace import trace_episode
+from evobt.evaluate.trace_record import LeafWatcher, leaf_tokens, root_status
 from evobt.export.trace_picture import STATUS_COLOURS, trace_png, trace_svg
 from evobt.export.trace_text import render_trace
 from evobt.genome import read_tree

@@ -18,7 +18,8 @@ import pytest
 from evobt.bench.trees import FIG1
 from evobt.engine.status import Status
 from evobt.errors import EvobtError
-from evobt.evaluate.trace import EpisodeTrace, trace_episode
+from evobt.evaluate.trace import trace_episode
+from evobt.evaluate.trace_record import EpisodeTrace
 from evobt.export.btcpp import NodeIds
 from evobt.export.btcpp_import import from_btcpp_xml
 from evobt.genome import read_tree

@@ -15,7 +15,7 @@ from xml.sax.saxutils import escape
 
 from evobt.engine.status import Status
 from evobt.errors import EvobtError
-from evobt.evaluate.trace import EpisodeTrace, Play
+from evobt.evaluate.trace_record import EpisodeTrace, Play
 from evobt.export.fonts import font
 from evobt.export.png_encoding import encode_png
 from evobt.export.style import FONT_FAMILY

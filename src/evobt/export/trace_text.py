@@ -9,7 +9,7 @@ changed.
 from __future__ import annotations
 
 from evobt.engine.status import Status
-from evobt.evaluate.trace import EpisodeTrace, Play, Tick
+from evobt.evaluate.trace_record import EpisodeTrace, Play, Tick
 from evobt.export.trace_picture import ending_line, outcome_line
 from evobt.genome.forms import tree_to_text
 

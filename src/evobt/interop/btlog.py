@@ -36,7 +36,8 @@ from evobt.engine.episode import EpisodeLimits, run_episode
 from evobt.engine.nodes import Behavior
 from evobt.engine.status import Status
 from evobt.errors import EvobtError
-from evobt.evaluate.trace import EpisodeTrace, traceable
+from evobt.evaluate.trace import traceable
+from evobt.evaluate.trace_record import EpisodeTrace
 from evobt.export.btcpp import NodeIds, to_btcpp_xml
 from evobt.genome.tokens import Tree, Vocabulary
 from evobt.rng import RandomStream

@@ -8,7 +8,8 @@ simulator reports: each action's result as its controller finishes.
 
 from __future__ import annotations
 
-from evobt.evaluate.trace import EpisodeTrace, LeafWatcher, Play, ending_of, layout_title
+from evobt.evaluate.trace import layout_title
+from evobt.evaluate.trace_record import EpisodeTrace, LeafWatcher, Play, ending_of
 from evobt.genome.tokens import Tree
 from evobt.rng import RandomStream
 from evobt.sims.mujoco.episode import LIMITS, play_mujoco
