@@ -131,3 +131,17 @@ def test_a_file_that_is_no_log_and_a_wrong_name_are_refused(tmp_path: Path) -> N
         write_btlog(trace, task, tmp_path / "trace.log")
     code, err = run_cli("trace", FIG1, "--episode", "0", "-o", str(tmp_path / "missing" / "t.btlog"))
     assert code == 2 and err.startswith("error: cannot write") and err.count("\n") == 1
+
+
+def test_without_behaviortreepy_a_log_is_one_error_line(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import importlib.util
+
+    real = importlib.util.find_spec
+
+    def find_spec(name: str, *args: object) -> object:
+        return None if name == "behaviortreepy" else real(name, *args)
+
+    monkeypatch.setattr(importlib.util, "find_spec", find_spec)
+    code, err = run_cli("trace", FIG1, "--episode", "0", "-o", str(tmp_path / "t.btlog"))
+    assert (code, err) == (2, "error: a .btlog is written by BehaviorTree.CPP: pip install 'evobt[interop]'\n")
+    assert not (tmp_path / "t.btlog").exists()

@@ -10,6 +10,7 @@ which Groot2 replays). Episode K draws from the stream of (--seed, K), as episod
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import sys
 from pathlib import Path
 
@@ -46,10 +47,11 @@ def _outputs(args: argparse.Namespace) -> list[Path]:
             raise EvobtError(f"cannot tell what to write to {path}: its name must end in {', '.join(OUTPUT_SUFFIXES)}")
         if not path.parent.resolve().is_dir():
             raise EvobtError(f"cannot write {path}: no such directory")
-    if args.sim == "mujoco" and any(path.suffix == ".btlog" for path in paths):
+    logs = any(path.suffix == ".btlog" for path in paths)
+    if logs and args.sim == "mujoco":
         raise EvobtError("a .btlog records BehaviorTree.CPP playing the task's own simulator, not MuJoCo")
-    if args.sim == "mujoco" and args.task != "pickplace":
-        raise EvobtError("--sim mujoco plays the pickplace task only")
+    if logs and importlib.util.find_spec("behaviortreepy") is None:
+        raise EvobtError("a .btlog is written by BehaviorTree.CPP: pip install 'evobt[interop]'")
     return paths
 
 
@@ -61,6 +63,8 @@ def _write(path: Path, data: bytes) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.sim == "mujoco" and args.task != "pickplace":
+        raise EvobtError("--sim mujoco plays the pickplace task only")
     outputs = _outputs(args)
     task = task_from_options(args)
     tree = read_tree(args.tree, task.vocabulary)
