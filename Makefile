@@ -8,7 +8,8 @@ STAMP := $(VENV)/.installed
 
 install: $(STAMP)
 
-$(STAMP): pyproject.toml setup.py src/evobt/fast/_pickplace.c src/evobt/fast/_variation.c
+$(STAMP): pyproject.toml setup.py src/evobt/fast/_pickplace.c src/evobt/fast/_variation.c src/evobt/engine/_tick.c \
+		src/evobt/sims/mujoco/_raycast.c
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[all]'
@@ -25,7 +26,7 @@ lint: install
 	$(BIN)/ruff check src tests
 
 test: install lint
-	$(BIN)/python -m pytest -q -n auto
+	$(BIN)/python -m pytest -q -n auto --dist loadgroup
 
 bench: install
 	$(BIN)/evobt bench

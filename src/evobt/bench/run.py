@@ -6,7 +6,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from evobt.bench import measure
+from evobt.bench.mujoco import mujoco_installed, mujoco_timing
+from evobt.bench.python_engine import EngineRow, measure_python_engine
+from evobt.bench.sections import Section
 from evobt.bench.trees import STANDARD_COUNT, STANDARD_SEED, standard_trees
+from evobt.bench.workers import worker_section
 from evobt.tasks.pickplace.settings import PickPlaceSettings
 
 ENGINES = ("fast", "reference", "pytrees")
@@ -24,7 +28,12 @@ class Plan:
     generations: int = 8000
     learn_process: bool = True
     default_search: bool = True
+    worker_budget: int = 60_000
+    """Episodes of each whole run of a Python task on 1 and 2 workers and on Ray (0: none)."""
+    python_engine_episodes: int = 2000
     repeats: int = measure.REPEATS
+    mujoco_episodes: int = 10
+    mujoco_repeats: int = 3
 
     @classmethod
     def quick(cls, trees: int = 200, generations: int = 300) -> Plan:
@@ -36,6 +45,10 @@ class Plan:
             generations=generations,
             learn_process=False,
             default_search=False,
+            worker_budget=0,
+            mujoco_episodes=1,
+            mujoco_repeats=1,
+            python_engine_episodes=400,
         )
 
 
@@ -50,6 +63,10 @@ class Results:
     learning: list[measure.LearningTiming] = field(default_factory=list)
     learn_process_s: dict[str, float] = field(default_factory=dict)
     default_search_s: dict[str, float] = field(default_factory=dict)
+    mujoco: dict[str, measure.Timing] = field(default_factory=dict)
+    python_engine: list[EngineRow] = field(default_factory=list)
+    sections: list[Section] = field(default_factory=list)
+    """Tables of their own, after the main one."""
     tree_count: int = 0
     process_engine: str = "fast"
     process_episodes: int = 0
@@ -90,8 +107,16 @@ def run_benchmark(plan: Plan, progress: Callable[[str], None] = lambda _: None) 
         results.learning.append(timing)
         if plan.learn_process and not timing.skipped:
             results.learn_process_s[level] = measure.learn_process_seconds(level, plan.generations, "auto")
+    if mujoco_installed():
+        for level in LEVELS:
+            progress(f"mujoco {level}")
+            results.mujoco[level] = mujoco_timing(level, plan.mujoco_episodes, plan.mujoco_repeats)
     if plan.default_search:
         for level in LEVELS:
             progress(f"default search {level}")
             results.default_search_s[level] = measure.default_search_seconds(level, "auto")
+    results.python_engine = measure_python_engine(plan.python_engine_episodes, plan.repeats, progress)
+    if plan.worker_budget:
+        progress("whole runs of Python tasks on 1 and 2 workers and on Ray")
+        results.sections.append(worker_section(plan.worker_budget))
     return results

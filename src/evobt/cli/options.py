@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import math
 
-from evobt.errors import EvobtError
 from evobt.gp.presets import OFFERED_PRESETS, PRESETS
 from evobt.rng import MAX_SEED
 from evobt.tasks.base import Task
@@ -35,6 +34,51 @@ def preset_name(text: str) -> str:
     return text
 
 
+_UNITS = {"s": 1.0, "m": 60.0, "h": 3600.0, "d": 86400.0}
+
+
+def duration(text: str) -> float:
+    """Seconds from ``90``, ``90s``, ``15m``, ``2h`` or ``1h30m``."""
+    rest, total = text.strip().lower(), 0.0
+    try:
+        if rest and rest[-1].isdigit():
+            total, rest = float(rest), ""
+        while rest:
+            number = len(rest) - len(rest.lstrip("0123456789."))
+            if not number or rest[number] not in _UNITS:
+                raise ValueError
+            total += float(rest[:number]) * _UNITS[rest[number]]
+            rest = rest[number + 1 :]
+    except (ValueError, IndexError):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a duration such as 90s, 15m, 2h or 1h30m") from None
+    if not math.isfinite(total) or total <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive duration")
+    return total
+
+
+def add_worker_options(parser: argparse.ArgumentParser, what: str) -> None:
+    """--workers, --executor and --ray-address: where a run's episodes are scored."""
+    parser.add_argument(
+        "--workers", type=whole_number(0, 4096), metavar="N",
+        help=f"processes that score {what} (default 0: one per core; 1: this process only)",
+    )
+    parser.add_argument("--executor", choices=("local", "ray"), help="local processes (default) or Ray tasks")
+    parser.add_argument("--ray-address", metavar="ADDR", help="join this Ray cluster (default: a private instance)")
+
+
+def worker_values(args: argparse.Namespace) -> dict[str, object]:
+    """The configuration values of the worker options given."""
+    values: dict[str, object] = {}
+    if args.workers is not None:
+        values["workers"] = args.workers
+    if args.executor is not None:
+        values["executor"] = args.executor
+    if args.ray_address is not None:
+        values["ray_address"] = args.ray_address
+        values.setdefault("executor", "ray")
+    return values
+
+
 def non_negative_number(text: str) -> float:
     try:
         value = float(text)
@@ -48,23 +92,26 @@ def non_negative_number(text: str) -> float:
 def add_task_options(parser: argparse.ArgumentParser) -> None:
     """--task, and the pick-and-place options (left None when not given, so that another task can refuse them)."""
     parser.add_argument(
-        "--task", default="pickplace", help="pickplace (default), bricks, bricks-clutter, or package.module:NAME"
+        "--task",
+        default="pickplace",
+        help="pickplace (default), bricks, bricks-clutter, mujoco, or package.module:NAME",
     )
-    parser.add_argument("--scenario", type=int, choices=(1, 2, 3), help="pickplace scenario (default 1)")
+    parser.add_argument("--scenario", type=int, choices=(1, 2, 3), help="pickplace and mujoco scenario (default 1)")
     parser.add_argument(
         "--faults",
         help=f"fault level (pickplace: {', '.join(FAULT_LEVELS)}; default deterministic; other tasks: their default)",
     )
-    parser.add_argument("--delta", type=non_negative_number, help="pickplace: weight of the failure sum (default 0)")
+    parser.add_argument(
+        "--delta", type=non_negative_number, help="pickplace and mujoco: weight of the failure sum (default 0)"
+    )
 
 
 def task_from_options(args: argparse.Namespace) -> Task:
-    """The task of --task, with --scenario and --delta for pickplace (refused for any other)."""
+    """The task of --task, with --scenario and --delta for the tasks that take them (pickplace, mujoco)."""
     if args.task == "pickplace":
         return PickPlaceTask(args.scenario or 1, args.delta or 0.0)
-    if args.scenario is not None or args.delta is not None:
-        raise EvobtError("--scenario and --delta are options of the pickplace task only")
-    return load_task(args.task)
+    given = {name: value for name, value in (("scenario", args.scenario), ("delta", args.delta)) if value is not None}
+    return load_task(args.task, **given)
 
 
 def add_seed_option(parser: argparse.ArgumentParser, default: int = 0) -> None:

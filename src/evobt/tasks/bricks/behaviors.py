@@ -25,9 +25,9 @@ the put-down makes true, ``f( x_on_table? s( pick_x put_down ) )``.
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 
-from evobt.engine.leaves import Condition
-from evobt.engine.status import Status
+from evobt.engine.leaves import Condition, TwoTickAction
 from evobt.genome.tokens import Vocabulary
 from evobt.tasks.bricks.world import GOAL, HELD, TABLE, BrickWorld
 
@@ -59,28 +59,6 @@ def place_on(target: str) -> str:
     return "place_at_goal" if target == GOAL else f"place_on_{target}"
 
 
-class TwoTickAction:
-    """Start on one tick, act on the next, then repeat the result until reset."""
-
-    __slots__ = ("memory", "perform", "reset_rule")
-
-    def __init__(self, reset_rule: Callable[[], bool], perform: Callable[[], bool]) -> None:
-        self.reset_rule = reset_rule
-        self.perform = perform
-        self.memory = Status.INVALID
-
-    def initialise(self) -> None:
-        if self.reset_rule():
-            self.memory = Status.INVALID
-
-    def update(self) -> Status:
-        if self.memory == Status.INVALID:
-            self.memory = Status.RUNNING
-        elif self.memory == Status.RUNNING:
-            self.memory = Status.SUCCESS if self.perform() else Status.FAILURE
-        return self.memory
-
-
 class BrickLeaves:
     """Every leaf of a brick task over the bricks of ``tower``, and a behavior for each.
 
@@ -106,38 +84,66 @@ class BrickLeaves:
         )
         self.vocabulary = Vocabulary(conditions, (*self.pick, *self.place, PUT_DOWN))
 
-    def _question(self, token: str, world: BrickWorld) -> Callable[[], bool]:
-        if token in self.places:
-            brick, place = self.places[token]
-            where = world.where
-            return lambda: where[brick] == place
-        if token in self.clear:
-            brick = self.clear[token]
-            return lambda: world.clear(brick)
-        if token == TOWER_DONE:
-            return world.tower_done
-        if token == HOLDING:
-            return lambda: world.held is not None
-        if token == HAND_EMPTY:
-            return lambda: world.held is None
-        if token == GOAL_FREE:
-            return world.goal_free
-        raise KeyError(token)
+        self._makers = self._behavior_makers()
+
+    def _behavior_makers(self) -> dict[str, Callable[[BrickWorld], Condition | TwoTickAction]]:
+        """How to make each leaf's behavior for a world, found once per task (not once per
+        leaf of every episode); module functions and partials, so that the task pickles."""
+        makers: dict[str, Callable[[BrickWorld], Condition | TwoTickAction]] = {
+            TOWER_DONE: _tower_done, HOLDING: _holding, HAND_EMPTY: _hand_empty, GOAL_FREE: _goal_free,
+            PUT_DOWN: _put_down,
+        }
+        for token, (brick, place) in self.places.items():
+            makers[token] = partial(_located, brick, place)
+        for token, brick in self.clear.items():
+            makers[token] = partial(_clear, brick)
+        for token, brick in self.pick.items():
+            makers[token] = partial(_pick, brick)
+        for token, target in self.place.items():
+            makers[token] = partial(_place, target)
+        return makers
 
     def make_behavior(self, token: str, world: BrickWorld) -> Condition | TwoTickAction:
         """A fresh behavior for one leaf of the vocabulary (others are a KeyError)."""
-        if token.endswith("?"):
-            return Condition(self._question(token, world))
+        return self._makers[token](world)
 
-        def holding() -> bool:
-            return world.held is not None
 
-        if token in self.pick:
-            brick = self.pick[token]
-            return TwoTickAction(lambda: world.where[brick] != HELD, lambda: world.pick(brick))
-        if token in self.place:
-            target = self.place[token]
-            return TwoTickAction(holding, lambda: world.place(target))
-        if token == PUT_DOWN:
-            return TwoTickAction(holding, world.put_down)
-        raise KeyError(token)
+def _tower_done(world: BrickWorld) -> Condition:
+    return Condition(world.tower_done)
+
+
+def _holding(world: BrickWorld) -> Condition:
+    return Condition(world.holding)
+
+
+def _hand_empty(world: BrickWorld) -> Condition:
+    return Condition(world.hand_empty)
+
+
+def _goal_free(world: BrickWorld) -> Condition:
+    return Condition(world.goal_free)
+
+
+def _located(brick: str, place: str, world: BrickWorld) -> Condition:
+    where = world.where
+    return Condition(lambda: where[brick] == place)
+
+
+def _clear(brick: str, world: BrickWorld) -> Condition:
+    return Condition(lambda: world.clear(brick))
+
+
+def _pick(brick: str, world: BrickWorld) -> TwoTickAction:
+    """Its reset rule: the brick is not held."""
+    where = world.where
+    return TwoTickAction(lambda: where[brick] != HELD, lambda: world.pick(brick))
+
+
+def _place(target: str, world: BrickWorld) -> TwoTickAction:
+    """Its reset rule: some brick is held."""
+    return TwoTickAction(world.holding, lambda: world.place(target))
+
+
+def _put_down(world: BrickWorld) -> TwoTickAction:
+    """Its reset rule: some brick is held."""
+    return TwoTickAction(world.holding, world.put_down)
