@@ -292,6 +292,7 @@ def test_the_command_prints_the_ticks_and_writes_the_pictures(tmp_path: Path) ->
         (["--episode", "0", "-o", "trace.jpg"], "its name must end in .png, .svg, .btlog"),
         (["--episode", "0", "--sim", "mujoco", "-o", "t.btlog"], "a .btlog records BehaviorTree.CPP"),
         (["--episode", "0", "--sim", "mujoco", "--task", "bricks"], "--sim mujoco plays the pickplace task only"),
+        (["--episode", "0", "--task", "mujoco"], "traced as --task pickplace --sim mujoco"),
     ],
 )
 def test_bad_input_is_one_error_line(args: list[str], message: str, tmp_path: Path,

@@ -63,6 +63,8 @@ def _write(path: Path, data: bytes) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.task == "mujoco":
+        raise EvobtError("the mujoco task is traced as --task pickplace --sim mujoco (its leaves are watched there)")
     if args.sim == "mujoco" and args.task != "pickplace":
         raise EvobtError("--sim mujoco plays the pickplace task only")
     outputs = _outputs(args)
