@@ -71,6 +71,9 @@ class Pool(Protocol):
     size: int
     restarts: int
 
+    @property
+    def started(self) -> bool: ...
+
     def start(self) -> None: ...
 
     def score(self, stream: Stream, pieces: list[Piece]) -> list[Result]: ...

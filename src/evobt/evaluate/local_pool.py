@@ -109,6 +109,10 @@ class LocalPool:
         self._context = multiprocessing.get_context("spawn")
         self._workers: list[_Worker] = []
 
+    @property
+    def started(self) -> bool:
+        return bool(self._workers)
+
     def start(self) -> None:
         """Start every worker and wait until each has loaded the task (refused in one line if it cannot)."""
         if self._workers:

@@ -116,6 +116,10 @@ class RayPool:
         self._job_ref: Any = None
         self._job_id = ""
 
+    @property
+    def started(self) -> bool:
+        return self._remote is not None
+
     def start(self) -> None:
         if self._remote is not None:
             return

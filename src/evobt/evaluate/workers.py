@@ -10,8 +10,9 @@ Sending costs a little (the requests out, the results back), so a batch too smal
 pay for it is scored in the run's own process: the scorer keeps an estimate of the
 seconds one episode takes and sends a batch only when it would take longer than
 :data:`MIN_PARALLEL_SECONDS` in one process. The compiled evaluator of the paper's task
-(a microsecond an episode) thus keeps its generations at home and sends only the large
-batches of the final choice; a Python task sends nearly every batch. The estimate
+(a microsecond an episode) thus keeps its generations at home and starts workers only for
+a batch that would take a second or more at home (:data:`START_WORTH_SECONDS`); a Python task's
+run starts its workers at once and sends nearly every batch. The estimate
 decides only where a batch runs, never what it gives.
 
 The task reaches the workers pickled, or, when it cannot be pickled, by its name
@@ -39,6 +40,10 @@ from evobt.tasks.registry import scenario_options
 
 MIN_PARALLEL_SECONDS = 0.02
 """A batch goes to the workers only when one process would take longer than this."""
+START_WORTH_SECONDS = {"local": 1.0, "ray": 5.0}
+"""Workers not started yet start only for a batch that one process would take longer than
+this for: starting them costs about that much (fresh interpreters loading the task; on Ray,
+a local instance starting as well)."""
 EXPENSIVE_EPISODE_S = 0.001
 """An episode that takes longer (or whose cost is not known yet) may travel alone in a piece."""
 PIECES_PER_WORKER = 4
@@ -70,6 +75,10 @@ class Workers:
             self._pool = make_pool(self.job, self.size, self.executor, self.address)
         return self._pool
 
+    @property
+    def started(self) -> bool:
+        return self._pool is not None and self._pool.started
+
     def close(self) -> None:
         if self._pool is not None:
             self._pool.close()
@@ -100,10 +109,12 @@ class WorkerScorer:
 
     def __call__(self, genomes: Sequence[Tree], episodes: Sequence[int]) -> tuple[list[float], list[bool]]:
         count = len(genomes)
+        at_home = count * self.seconds_per_episode
         if (
             self.workers.size < 2 and self.workers.executor == "local"
             or count < 2 * MIN_PIECE
-            or count * self.seconds_per_episode < MIN_PARALLEL_SECONDS
+            or at_home < MIN_PARALLEL_SECONDS
+            or (at_home < START_WORTH_SECONDS[self.workers.executor] and not self.workers.started)
         ):
             started = time.perf_counter()
             fitness, completed = self.local(genomes, episodes)
