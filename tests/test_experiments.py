@@ -216,3 +216,31 @@ def test_the_search_experiment_refuses_a_preset(tmp_path: Path) -> None:
 
     with pytest.raises(EvobtError, match="sets the preset of each condition"):
         run_experiment(experiment("search"), tmp_path / "x", preset="racing", **TINY)
+
+
+def test_the_transfer_experiment_plays_every_best_tree_in_the_detailed_simulator_too(tmp_path: Path) -> None:
+    """With a detailed simulator of the tests' own (test_confirm.Sweeping: two localise leaves never complete),
+    the report says which best trees hold there, level by level, without and with confirmation."""
+    import dataclasses
+
+    from evobt.experiments.definitions import TRANSFER, Method, Target
+
+    s1 = next(target for target in TRANSFER.targets if target.name == "s1-stoch3")
+    cheap = {"select_candidates": 4, "select_episodes": 50, "confirm_episodes": 50, "tidy_episodes": 200,
+             "polish_check": 200, "polish_screen": 20, "islands": 2}
+    comparison = dataclasses.replace(
+        TRANSFER, targets=(Target(s1.name, s1.label, {**s1.settings, **cheap}, s1.expert),),
+        methods=(TRANSFER.methods[0],
+                 Method("confirmed", "confirmed", {"preset": "default", "confirm_in": "test_confirm:Sweeping",
+                                                   "confirm_in_episodes": 5})),
+        detailed="test_confirm:Sweeping", detailed_episodes=5,
+    )
+    small = dataclasses.replace(experiment("transfer"), conditions=comparison.conditions(), comparison=comparison)
+    folder = tmp_path / "transfer"
+    result = run_experiment(small, folder, jobs=2, runs=1, generations=10, final_episodes=50, quiet=True)
+    assert not result.failures
+    summary = (folder / "summary.md").read_text()
+    assert "## In test_confirm:Sweeping" in summary and "| scenario 1, stoch3 | confirmed | 1/1 | stoch3 |" in summary
+    with open(folder / "transfer.csv", newline="") as handle:
+        rows = {row["method"]: row for row in __import__("csv").DictReader(handle)}
+    assert rows["confirmed"]["holds_in_detail"] == "True" and rows["confirmed"]["tree"].split().count("localise") <= 1

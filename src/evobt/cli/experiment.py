@@ -8,6 +8,7 @@ folder with one report (report.md) that checks each of the paper's claims.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 from pathlib import Path
@@ -15,6 +16,7 @@ from pathlib import Path
 from evobt.cli.options import preset_name, whole_number
 from evobt.errors import EvobtError
 from evobt.experiments import EXPERIMENTS, Experiment, experiment, run_experiment, task_faults_experiment
+from evobt.experiments.definitions import with_methods
 from evobt.experiments.paper import PAPER_EXPERIMENTS, run_paper
 from evobt.gp.presets import OFFERED_PRESETS
 from evobt.rng import MAX_SEED
@@ -37,7 +39,14 @@ def register(commands: argparse._SubParsersAction) -> None:
         "--preset", type=preset_name, default="paper", metavar="{" + ",".join(OFFERED_PRESETS) + "}",
         help="search of every run (default paper: the paper's GP); 'search' sets its own, 'paper' takes no other",
     )
+    parser.add_argument(
+        "--methods", metavar="A,B", help="search, planning, transfer: only these of the experiment's methods"
+    )
     parser.add_argument("--jobs", type=whole_number(1, 1024), default=os.cpu_count() or 1, help="parallel runs")
+    parser.add_argument(
+        "--workers", type=whole_number(0, 4096), default=1, metavar="N",
+        help="processes that score each run's episodes (default 1: its own; 0: one per core)",
+    )
     parser.add_argument("--executor", choices=("local", "ray"), default="local", help="where runs run")
     parser.add_argument("--ray-address", help="join this Ray cluster (default: start a local instance)")
     parser.add_argument("--seed", type=whole_number(0, MAX_SEED), default=0, help="experiment seed (default 0)")
@@ -69,6 +78,7 @@ def run(args: argparse.Namespace) -> int:
         "ray_address": args.ray_address,
         "final_episodes": args.final_episodes,
         "quiet": args.quiet,
+        "workers": args.workers,
     }
     if args.name == "paper":
         if args.task != "pickplace" or args.preset != "paper":
@@ -78,6 +88,12 @@ def run(args: argparse.Namespace) -> int:
         report = folder / "report.md"
     else:
         chosen, default_name = _experiment(args.name, args.task)
+        if args.methods:
+            if chosen.comparison is None:
+                raise EvobtError(f"experiment {args.name!r} compares no methods; --methods is for search, planning "
+                                 "and transfer")
+            comparison = with_methods(chosen.comparison, [name.strip() for name in args.methods.split(",")])
+            chosen = dataclasses.replace(chosen, comparison=comparison, conditions=comparison.conditions())
         folder = args.out or Path("experiments") / default_name
         result = run_experiment(chosen, folder, preset=args.preset, **common)
         report = folder / "summary.md"

@@ -22,6 +22,7 @@ from pathlib import Path
 
 from evobt.evaluate.scoring import make_task_scorer
 from evobt.experiments.definitions import Comparison, Experiment, Target
+from evobt.experiments.detailed import DetailedPlayer, InDetail
 from evobt.experiments.runs import RunOutcome, read_json
 from evobt.gp.cache import BatchScorer
 from evobt.gp.config import load_config_file, make_config
@@ -57,6 +58,8 @@ class SearchRun:
     tree: str
     found_s: float = 0.0
     """Wall seconds when the run's best tree was first as good as its final one (:func:`found_at`)."""
+    detailed: InDetail | None = None
+    """The best tree in the comparison's detailed simulator, when it names one."""
 
     @property
     def wall_to_found(self) -> float:
@@ -119,8 +122,11 @@ def _thin(points: list[tuple[int, float, tuple[str, ...]]]) -> list[tuple[int, f
     return [*kept, points[-1]]
 
 
-def load_search_run(outcome: RunOutcome, target: Target, method: str, plan: bool = False) -> list[SearchRun]:
-    """The run, and with ``plan`` the planner's tree alone scored on the run's episodes."""
+def load_search_run(
+    outcome: RunOutcome, target: Target, method: str, plan: bool = False, player: DetailedPlayer | None = None
+) -> list[SearchRun]:
+    """The run, and with ``plan`` the planner's tree alone scored on the run's episodes;
+    with ``player``, the best tree in its detailed simulator too."""
     folder = Path(outcome.folder)
     final = read_json(folder / "final.json")
     meta = read_json(folder / "meta.json")
@@ -141,10 +147,13 @@ def load_search_run(outcome: RunOutcome, target: Target, method: str, plan: bool
         curve.append((episodes, wall_s, sum(done) / CURVE_EPISODES))
     total = int(meta.get("episodes", curve[-1][0] if curve else 0))
     curve.append((total, float(meta.get("wall_s", 0.0)), float(final["success_rate"])))
-    found_s = found_at(folder, scorer, count, tuple(str(final["text"]).split()))
+    best = tuple(str(final["text"]).split())
+    found_s = found_at(folder, scorer, count, best)
+    detailed = player.check(config, best, seed, count) if player is not None else None
     runs = [SearchRun(
         target.name, method, config.seed, float(final["success_rate"]), float(final["fitness_mean"]),
         expert_success, expert_fitness, float(meta.get("wall_s", 0.0)), total, curve, str(final["text"]), found_s,
+        detailed,
     )]
     if plan:
         from evobt.plan import make_plan
@@ -276,7 +285,7 @@ def summary_markdown(
     rows = io.StringIO()
     writer = csv.writer(rows, lineterminator="\n")
     writer.writerow(["target", "method", "seed", "success", "fitness", "expert_success", "expert_fitness",
-                     "matches_expert", "wall_s", "episodes", "found_s", "tree"])
+                     "matches_expert", "wall_s", "episodes", "found_s", "holds_in_detail", "tree"])
     for target in comparison.targets:
         for method in _methods(comparison):
             runs = by_key.get((target.name, method), [])
@@ -297,16 +306,57 @@ def summary_markdown(
             for run in runs:
                 writer.writerow([run.target, run.method, run.seed, run.success, run.fitness, run.expert_success,
                                  run.expert_fitness, run.matches_expert, run.wall_s, run.episodes, run.found_s,
-                                 run.tree])
+                                 "" if run.detailed is None else run.detailed.holds, run.tree])
+    if comparison.detailed:
+        lines += _detailed_section(comparison, labels, by_key)
     lines += ["", "## Best trees", ""]
     for target in comparison.targets:
         for method in _methods(comparison):
             for run in by_key.get((target.name, method), []):
+                where = "" if run.detailed is None else ", " + _in_detail(comparison.detailed, run.detailed)
                 lines.append(
                     f"- {target.label}, {labels[method]}, seed {run.seed}: success {run.success:.3f}, "
-                    f"fitness {run.fitness:.2f}: `{run.tree}`"
+                    f"fitness {run.fitness:.2f}{where}: `{run.tree}`"
                 )
     return "\n".join(lines) + "\n", rows.getvalue()
+
+
+def _in_detail(name: str, detailed: InDetail) -> str:
+    rates = "; ".join(
+        f"{level} {machine:.3f} in the state machine, {rate:.3f} in {name}"
+        for level, (machine, rate, _) in detailed.levels.items()
+    )
+    return f"{rates} ({'holds' if detailed.holds else 'does not hold'})"
+
+
+def _detailed_section(
+    comparison: Comparison, labels: dict[str, str], by_key: dict[tuple[str, str], list[SearchRun]]
+) -> list[str]:
+    """Each method's best trees in the detailed simulator: how many hold, and their success rates."""
+    name, episodes = comparison.detailed, comparison.detailed_episodes
+    lines = [
+        "", f"## In {name}", "",
+        f"Each run's best tree on {episodes} fresh episodes in {name} at each level checked (without faults, and at "
+        "the run's level), against its success rate in the state machine on the run's 1000 fresh episodes at the "
+        f"same level. It holds when at every level it does no worse in {name} by more than 0.1. Medians, with the "
+        "worst run in brackets.", "",
+        f"| condition | method | hold in {name} | level | state machine | {name} |",
+        "|---|---|---|---|---|---|",
+    ]
+    for target in comparison.targets:
+        for method in _methods(comparison):
+            runs = [run for run in by_key.get((target.name, method), []) if run.detailed is not None]
+            if not runs:
+                continue
+            held = sum(run.detailed.holds for run in runs if run.detailed is not None)
+            for level in runs[0].detailed.levels if runs[0].detailed is not None else ():
+                machine = [run.detailed.levels[level][0] for run in runs if run.detailed is not None]
+                detailed = [run.detailed.levels[level][1] for run in runs if run.detailed is not None]
+                lines.append(
+                    f"| {target.label} | {labels[method]} | {held}/{len(runs)} | {level} | "
+                    f"{_range(machine, 3)} | {_range(detailed, 3)} |"
+                )
+    return lines
 
 
 def write_comparison_report(experiment: Experiment, folder: Path, runs_asked: int,
@@ -319,11 +369,16 @@ def write_comparison_report(experiment: Experiment, folder: Path, runs_asked: in
     }
     planner_from = comparison.methods[0].name
     by_key: dict[tuple[str, str], list[SearchRun]] = {}
-    for outcome in sorted(outcomes, key=lambda outcome: (outcome.condition, outcome.index)):
-        target, method = conditions[outcome.condition]
-        plan = comparison.plans and method == planner_from
-        for run in load_search_run(outcome, target, method, plan):
-            by_key.setdefault((target.name, run.method), []).append(run)
+    player = DetailedPlayer(comparison.detailed, comparison.detailed_episodes) if comparison.detailed else None
+    try:
+        for outcome in sorted(outcomes, key=lambda outcome: (outcome.condition, outcome.index)):
+            target, method = conditions[outcome.condition]
+            plan = comparison.plans and method == planner_from
+            for run in load_search_run(outcome, target, method, plan, player):
+                by_key.setdefault((target.name, run.method), []).append(run)
+    finally:
+        if player is not None:
+            player.close()
     summary, table = summary_markdown(experiment, runs_asked, by_key)
     atomic_write_text(folder / f"{experiment.name}.csv", table)
     if by_key:

@@ -8,7 +8,8 @@ which executor ran it, on how many jobs ran at once, or on the order they finish
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from evobt.errors import EvobtError
@@ -53,6 +54,9 @@ class Comparison:
     methods: tuple[Method, ...]
     plans: bool = False
     """The report also scores the planner's tree alone, on each run's fresh episodes."""
+    detailed: str = ""
+    """A detailed simulator (a task name, such as ``mujoco``) the report also plays every best tree in."""
+    detailed_episodes: int = 20
 
     def conditions(self) -> tuple[Condition, ...]:
         return tuple(
@@ -61,6 +65,15 @@ class Comparison:
             for target in self.targets
             for method in self.methods
         )
+
+
+def with_methods(comparison: Comparison, names: Sequence[str]) -> Comparison:
+    """The comparison on the methods named only (refused in one line if one is not its own)."""
+    known = [method.name for method in comparison.methods]
+    unknown = [name for name in names if name not in known]
+    if unknown:
+        raise EvobtError(f"unknown method {unknown[0]!r}; this experiment's methods: {', '.join(known)}")
+    return replace(comparison, methods=tuple(method for method in comparison.methods if method.name in names))
 
 
 @dataclass(frozen=True)
@@ -132,6 +145,17 @@ PLANNING_TARGETS: tuple[Target, ...] = (
 )
 """Where the planner applies: the paper's scenarios 1 and 3 (scenario 2 has no condition for
 where the cube is, so a plan covers one of its three layouts), and the cluttered bricks."""
+TRANSFER_TARGETS: tuple[Target, ...] = tuple(
+    target for target in TARGETS
+    if target.name in ("s1-deterministic", "s1-stoch3", "s2-stoch3", "s3-deterministic", "s3-stoch3")
+)
+"""The paper's conditions MuJoCo models (its safety level is left out: the safe moves would drive the normal path)."""
+TRANSFER = Comparison(
+    TRANSFER_TARGETS,
+    (Method("default", "default", {"preset": "default"}),
+     Method("confirmed", "default, confirmed in MuJoCo", {"preset": "default", "confirm_in": "mujoco"})),
+    detailed="mujoco",
+)
 PLANNING = Comparison(
     PLANNING_TARGETS,
     (Method("racing", "GP alone", {"preset": "racing"}),
@@ -191,6 +215,13 @@ EXPERIMENTS: dict[str, Experiment] = {
         SEARCHES.conditions(),
         threshold=None,
         comparison=SEARCHES,
+    ),
+    "transfer": Experiment(
+        "transfer",
+        "Learned trees in MuJoCo: the default search, without and with confirmation in MuJoCo",
+        TRANSFER.conditions(),
+        threshold=None,
+        comparison=TRANSFER,
     ),
     "planning": Experiment(
         "planning",

@@ -41,6 +41,7 @@ def run_paper(
     ray_address: str | None = None,
     final_episodes: int = 1000,
     quiet: bool = False,
+    workers: int = 1,
 ) -> ExperimentResult:
     """Run (or finish) every run of the four experiments with the paper's GP, then write
     each experiment's report and ``report.md``."""
@@ -52,7 +53,7 @@ def run_paper(
     specs = []
     for name in PAPER_EXPERIMENTS:
         chosen = experiment(name)
-        part_asked, base = settings(chosen, runs, generations, PRESET, seed, final_episodes)
+        part_asked, base = settings(chosen, runs, generations, PRESET, seed, final_episodes, workers)
         parts[name] = (chosen, part_asked)
         specs += plan(chosen, runs, base, seed, folder / name)
     specs.sort(key=lambda spec: spec.index)  # stable: experiment and condition order within an index

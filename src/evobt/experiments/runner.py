@@ -61,9 +61,16 @@ def plan(experiment: Experiment, runs: int, base: dict[str, Any], seed: int, fol
 
 
 def settings(
-    experiment: Experiment, runs: int, generations: int | None, preset: str, seed: int, final_episodes: int
+    experiment: Experiment,
+    runs: int,
+    generations: int | None,
+    preset: str,
+    seed: int,
+    final_episodes: int,
+    workers: int = 1,
 ) -> tuple[dict[str, Any], dict[str, Any]]:
-    """What ``experiment.json`` records, and the configuration every run starts from."""
+    """What ``experiment.json`` records, and the configuration every run starts from. Each
+    run scores on ``workers`` processes (1: its own; experiments run runs side by side)."""
     if experiment.compares_searches:
         if preset != "paper":
             raise EvobtError(f"experiment {experiment.name!r} sets the preset of each condition; give no --preset")
@@ -80,7 +87,7 @@ def settings(
         asked["preset"] = preset
     if experiment.task != "pickplace":
         asked["task"] = experiment.task
-    base: dict[str, Any] = {"final_episodes": final_episodes}
+    base: dict[str, Any] = {"final_episodes": final_episodes, "workers": workers}
     if generations is not None:
         base["generations"] = generations
     if not experiment.compares_searches:
@@ -230,6 +237,7 @@ def run_experiment(
     ray_address: str | None = None,
     final_episodes: int = 1000,
     quiet: bool = False,
+    workers: int = 1,
 ) -> ExperimentResult:
     """Run (or finish) every run of ``experiment`` in ``folder`` and write the report.
 
@@ -237,7 +245,7 @@ def run_experiment(
     unless ``generations`` is given; an experiment that compares searches sets the preset
     of each condition itself.
     """
-    asked, base = settings(experiment, runs, generations, preset, seed, final_episodes)
+    asked, base = settings(experiment, runs, generations, preset, seed, final_episodes, workers)
     specs = plan(experiment, runs, base, seed, folder)
     check_executor(executor, ray_address)
     with folder_lock(folder):  # its runs lock their own folders, in the workers

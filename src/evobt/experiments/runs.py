@@ -48,7 +48,7 @@ def execute_run(spec: RunSpec) -> RunOutcome:
         if not is_finished(folder):
             run_folder = RunFolder(folder)
             if (run_folder.checkpoints / "checkpoint.json").exists():
-                resume(folder, quiet=True)
+                resume(folder, quiet=True, execution={"workers": spec.config.get("workers", 1)})
             else:
                 if folder.exists():
                     with folder_lock(folder):  # a folder that another process writes in is refused, not removed

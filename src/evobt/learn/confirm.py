@@ -119,17 +119,17 @@ class Confirmation:
         }
 
 
-def detailed_task(config: LearnConfig) -> Task:
-    """The task of ``confirm_in``, for the run's scenario and delta, refused in one line when
-    it cannot play the run's trees."""
-    task = load_task(config.confirm_in, **scenario_options(config.scenario, config.delta))
+def detailed_task(config: LearnConfig, name: str = "") -> Task:
+    """The task ``name`` (by default ``confirm_in``), for the run's scenario and delta,
+    refused in one line when it cannot play the run's trees."""
+    name = name or config.confirm_in
+    task = load_task(name, **scenario_options(config.scenario, config.delta))
     if "deterministic" not in task.fault_levels:
-        raise EvobtError(f"task {config.confirm_in!r} has no 'deterministic' level to confirm at")
+        raise EvobtError(f"task {name!r} has no 'deterministic' level to confirm at")
     run_pool = config.load_task().pools[config.pool]
     missing = [leaf for leaf in run_pool.leaves if leaf not in task.vocabulary.leaves]
     if missing:
-        leaves = ", ".join(missing)
-        raise EvobtError(f"task {config.confirm_in!r} cannot play the leaves {leaves} of pool {config.pool!r}")
+        raise EvobtError(f"task {name!r} cannot play the leaves {', '.join(missing)} of pool {config.pool!r}")
     return task
 
 
