@@ -130,6 +130,4 @@ def test_a_broken_planning_file_gives_the_expected_problems() -> None:
         *(f"planning rule {number} (place_at_gaol): 'place_at_gaol' is not an action of the vocabulary"
           for number in (13, 14, 15)),
         "planning rule 25 (put_down): needs names 'holding_bleu?', neither a condition nor a declared fact",
-        "planning: no action makes 'holding_bleu?' true",
-        "planning: no action makes 'red_on_table?' true",
     ]

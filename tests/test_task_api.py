@@ -21,6 +21,7 @@ from evobt.errors import EvobtError
 from evobt.genome import Vocabulary
 from evobt.rng import RandomStream
 from evobt.tasks import EpisodeOutcome, Pool, load_task
+from evobt.tasks.check import examine_task
 from evobt.tasks.registry import check_problems_message
 
 # A small, correct task: open a door (it may stick), then walk through it. It is both
@@ -288,8 +289,12 @@ def test_a_simulator_that_draws_from_the_global_generator() -> None:
     one_problem_says(UsesTheGlobalGenerator(), "level 'sticky'", "global random generator")
 
 
-def test_a_simulator_that_ignores_its_stream_at_a_noisy_level() -> None:
-    one_problem_says(IgnoresItsStream(), "level 'sticky' is said to be noisy", "draw from the stream")
+def test_a_simulator_that_ignores_its_stream_at_a_noisy_level_gets_a_note() -> None:
+    """The checker cannot tell it from a task whose trees never get where it draws: a note, not a refusal."""
+    found = examine_task(IgnoresItsStream())
+    assert found.problems == []
+    assert len(found.notes) == 1 and "level 'sticky' is said to be noisy" in found.notes[0]
+    assert "never drew from the stream they were given" in found.notes[0]
 
 
 def test_fitness_and_completed_types() -> None:

@@ -12,12 +12,18 @@ early only when later steps could not even start:
    RUNNING and every leaf returns a :class:`~evobt.engine.Status`;
 4. episodes: ``score_episode`` does not raise and returns a finite fitness and a bool
    ``completed``; the same tree on the same stream gives the same outcome, also after
-   the global ``random`` (and numpy) generators are reseeded; at a level where actions
-   can fail, different streams give different outcomes for some tree.
+   the global ``random`` (and numpy) generators are reseeded.
 
 Between 2 and 3, a task's optional ``planning_model`` (preconditions and effects) is
-checked: names it uses, conditions no action makes true, actions that need what only
-they make (:func:`evobt.tasks.planning.planning_problems`).
+checked: names it uses, goals no action makes true, actions that need what only they
+make (:func:`evobt.tasks.planning.planning_problems`).
+
+Some findings are not mistakes, and :func:`examine_task` gives them apart, as notes: a
+condition that rules need and only the world makes true, and a level said to be noisy
+where no tree drew from its stream. Random trees of a task whose draws come late (after
+several steps done in order) may never reach one, so the trees tried there include the
+pool's actions in a Sequence and in a Fallback, which tries each in turn on every tick;
+a task whose trees still never draw is correct as far as the checker can tell.
 
 Random trees come from a fixed seed, so a task gets the same verdict every time; the
 global random state is restored afterwards.
@@ -30,6 +36,7 @@ import numbers
 import random
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Any
 
 from evobt.engine.build import build_tree
@@ -39,7 +46,7 @@ from evobt.genome.forms import tree_to_text
 from evobt.genome.tokens import FALLBACK, SEQUENCE, UP, Tree, Vocabulary
 from evobt.rng import RandomStream
 from evobt.tasks.base import SimulatorTask, noise_free
-from evobt.tasks.planning import planning_problems
+from evobt.tasks.planning import planning_notes, planning_problems
 
 TREE_SEED = 0x7A5C
 TREES_PER_POOL = 40
@@ -50,15 +57,23 @@ _RESERVED = (SEQUENCE, FALLBACK, UP)
 
 
 class _Report:
-    """The problems found so far, each said once."""
+    """The problems and notes found so far, each said once."""
 
     def __init__(self) -> None:
         self.problems: list[str] = []
+        self.notes: list[str] = []
 
     def add(self, problem: str) -> None:
-        line = " ".join(problem.split())
-        if line not in self.problems:
-            self.problems.append(line)
+        _add_once(self.problems, problem)
+
+    def note(self, note: str) -> None:
+        _add_once(self.notes, note)
+
+
+def _add_once(lines: list[str], text: str) -> None:
+    line = " ".join(text.split())
+    if line not in lines:
+        lines.append(line)
 
 
 def _short(exc: BaseException) -> str:
@@ -327,7 +342,7 @@ def _check_episodes(task: Any, trees: list[Tree], levels: list[str], report: _Re
     score = task.score_episode
     with _global_generators_kept() as reseed:
         for level in levels:
-            varied = False
+            varied = drawn = False
             for tree in trees:
                 try:
                     reseed(1)
@@ -355,7 +370,10 @@ def _check_episodes(task: Any, trees: list[Tree], levels: list[str], report: _Re
                         return
                     if not varied:
                         for k in range(2, 2 + STREAMS):
-                            other = score(tree, level, RandomStream.for_episode(TREE_SEED, k))
+                            stream = RandomStream.for_episode(TREE_SEED, k)
+                            start = stream.state
+                            other = score(tree, level, stream)
+                            drawn = drawn or stream.state != start
                             if _key(other) != _key(first):
                                 varied = True
                                 break
@@ -363,17 +381,48 @@ def _check_episodes(task: Any, trees: list[Tree], levels: list[str], report: _Re
                     report.add(f"score_episode raised {_short(exc)} (tree {_tree_text(tree)!r}, level {level!r})")
                     return
             if not varied and not _is_noise_free(task, level):
-                report.add(
-                    f"level {level!r} is said to be noisy, yet {STREAMS + 1} different streams gave the same "
-                    f"outcome for each of {len(trees)} trees: does the simulator draw from the stream it is given?"
+                how = "drew from their streams but" if drawn else "never drew from the stream they were given and"
+                report.note(
+                    f"level {level!r} is said to be noisy, yet {len(trees)} trees {how} gave the same outcome on "
+                    f"{STREAMS + 1} streams: right if its simulator draws only where these trees never get, "
+                    "wrong if it draws from anything but the stream it is given"
                 )
 
 
-def _episode_trees(pools: dict[str, tuple[str, ...]], default_pool: object) -> list[Tree]:
+def _episode_trees(pools: dict[str, tuple[str, ...]], default_pool: object, vocabulary: Any) -> list[Tree]:
     leaves = pools.get(default_pool) if isinstance(default_pool, str) else None
     if leaves is None:
         leaves = next(iter(pools.values()))
-    return random_trees(leaves, REPRODUCIBILITY_TREES)
+    return random_trees(leaves, REPRODUCIBILITY_TREES) + deep_trees(leaves, vocabulary)
+
+
+def deep_trees(leaves: tuple[str, ...], vocabulary: Any) -> list[Tree]:
+    """Trees that get further than random ones: the actions of ``leaves`` in a Sequence, and
+    in a Fallback, which tries each in turn on every tick until one runs or succeeds, in
+    both orders."""
+    actions = [leaf for leaf in leaves if vocabulary.is_action(leaf)]
+    if len(actions) < 2:
+        return []
+    return [(SEQUENCE, *actions, UP), (FALLBACK, *actions, UP), (FALLBACK, *reversed(actions), UP)]
+
+
+@dataclass(frozen=True)
+class TaskCheck:
+    """What :func:`examine_task` found: ``problems`` (mistakes, which make a task be
+    refused) and ``notes`` (worth knowing, not mistakes), one line each."""
+
+    problems: list[str]
+    notes: list[str]
+
+
+def examine_task(task: object) -> TaskCheck:
+    """The mistakes found in ``task`` and the notes on it (see :class:`TaskCheck`)."""
+    report = _Report()
+    try:
+        _check(task, report)
+    except Exception as exc:  # a property or method of the task failed where no step expected it
+        report.add(f"checking the task raised {_short(exc)}")
+    return TaskCheck(report.problems, report.notes)
 
 
 def check_task(task: object) -> list[str]:
@@ -383,12 +432,7 @@ def check_task(task: object) -> list[str]:
     >>> check_task(load_task("bricks"))
     []
     """
-    report = _Report()
-    try:
-        _check(task, report)
-    except Exception as exc:  # a property or method of the task failed where no step expected it
-        report.add(f"checking the task raised {_short(exc)}")
-    return report.problems
+    return examine_task(task).problems
 
 
 def _check(task: object, report: _Report) -> None:
@@ -406,9 +450,14 @@ def _check(task: object, report: _Report) -> None:
     levels = _check_faults(task, report)
     if report.problems or not pools or not levels:
         return
-    if getattr(task, "planning_model", None) is not None:
-        for problem in planning_problems(task.planning_model, task.vocabulary):  # type: ignore[attr-defined]
+    model = getattr(task, "planning_model", None)
+    if model is not None:
+        for problem in planning_problems(model, task.vocabulary):  # type: ignore[attr-defined]
             report.add(problem)
+        if not report.problems:
+            for note in planning_notes(model, task.vocabulary):  # type: ignore[attr-defined]
+                report.note(note)
     if isinstance(task, SimulatorTask) and not _check_behaviors(task, pools, leaves, report):
         return
-    _check_episodes(task, _episode_trees(pools, getattr(task, "default_pool", None)), levels, report)
+    trees = _episode_trees(pools, getattr(task, "default_pool", None), task.vocabulary)  # type: ignore[attr-defined]
+    _check_episodes(task, trees, levels, report)

@@ -9,7 +9,9 @@ A task may declare a :class:`PlanningModel` as its ``planning_model`` attribute:
   gets one rule per case. A rule whose effects the world decides, not its needs, names
   the condition that says it was ``tried`` (scenario 2's pick at table k finds the cube
   only where it lies, and marks ``tablek_visited?`` either way): the planner then tries
-  such rules in turn, each once;
+  such rules in turn, each once. A rule may need what no rule makes true, only the world
+  (``pick_from_floor`` needs ``cup_on_floor?``, and only a slip puts the cup there): the
+  planner uses it where the world made its need true;
 - ``facts``: names for what the vocabulary has no condition for (where the robot stands,
   say). Rules may need and change facts; a tree can never check one, so the planner
   brings them about with actions run unconditionally, right before the action that
@@ -17,7 +19,8 @@ A task may declare a :class:`PlanningModel` as its ``planning_model`` attribute:
 
 Declarations are data: :func:`planning_model_from_toml` reads the same model from a TOML
 text, which keeps them next to the task's pools. :func:`planning_problems` is the part of
-:func:`evobt.check_task` that checks them.
+:func:`evobt.check_task` that checks them; :func:`planning_notes` says what only the world
+makes true.
 """
 
 from __future__ import annotations
@@ -76,6 +79,14 @@ class PlanningModel:
             named.update(rule.needs, rule.makes_true, rule.makes_false)
         return named
 
+    def world_made(self) -> tuple[str, ...]:
+        """What rules need but no rule makes true, in the order first needed: only the world
+        brings it about (a cup that slipped to the floor), so a rule needing it applies only
+        where the world did."""
+        made = {name for rule in self.rules for name in rule.makes_true}
+        needed = dict.fromkeys(name for rule in self.rules for name in rule.needs)
+        return tuple(name for name in needed if name not in made)
+
 
 def _strings(entry: Mapping[str, Any], key: str, where: str) -> tuple[str, ...]:
     value = entry.get(key, [])
@@ -122,8 +133,16 @@ def _listed(names: Iterable[str]) -> str:
     return ", ".join(repr(name) for name in names)
 
 
+def planning_notes(model: PlanningModel, vocabulary: Vocabulary) -> list[str]:
+    """What is worth knowing about a sound model, one sentence each: the conditions only
+    the world makes true."""
+    return [f"planning: no action makes {name!r} true, only the world; the planner uses the rules "
+            "that need it where it holds" for name in model.world_made() if vocabulary.is_condition(name)]
+
+
 def planning_problems(model: object, vocabulary: Vocabulary) -> list[str]:
-    """What is wrong with a task's planning model, one sentence each."""
+    """What is wrong with a task's planning model, one sentence each. A rule may need a
+    condition no rule makes true (see :meth:`PlanningModel.world_made`)."""
     if not isinstance(model, PlanningModel):
         return [f"planning_model is a {type(model).__name__}, not an evobt.tasks.PlanningModel"]
     problems: list[str] = []
@@ -148,13 +167,14 @@ def planning_problems(model: object, vocabulary: Vocabulary) -> list[str]:
             problems.append(f"{where} changes nothing (give makes_true or makes_false)")
         if rule.tried and (rule.tried not in rule.makes_true or not vocabulary.is_condition(rule.tried)):
             problems.append(f"{where}: tried names {rule.tried!r}, which must be a condition it makes true")
-    needed = set(model.goal)
-    for rule in model.rules:
-        needed.update(rule.needs)
-    for name in sorted(needed):
-        makers = model.achievers(name)
-        if not makers:
-            problems.append(f"planning: no action makes {name!r} true")
+    known = set(vocabulary.conditions) | facts
+    for name in model.goal:
+        if name in known and not model.achievers(name):
+            problems.append(f"planning: no action makes goal {name!r} true")
+    for name in model.world_made():
+        if name in facts:
+            problems.append(f"planning: no action makes fact {name!r} true (facts change by the rules alone, "
+                            "so the rules that need it never apply)")
     for number, rule in enumerate(model.rules, start=1):
         for name in rule.needs:
             makers = model.achievers(name)
