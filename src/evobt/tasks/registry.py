@@ -1,5 +1,5 @@
-"""Finding a task by name: ``pickplace``, ``bricks``, ``bricks-clutter``, or ``package.module:NAME``
-of a user.
+"""Finding a task by name: ``pickplace``, ``bricks``, ``bricks-clutter``, ``microwave``, or
+``package.module:NAME`` of a user.
 
 ``NAME`` may be a Task object, a Task class, or a function returning a Task; it is
 called with no arguments. A user's task is checked with :func:`evobt.check_task` unless
@@ -19,6 +19,7 @@ BUILT_IN = {
     "pickplace": "evobt.tasks.pickplace.task:PickPlaceTask",
     "bricks": "evobt.tasks.bricks:BricksTask",
     "bricks-clutter": "evobt.tasks.bricks:ClutteredBricksTask",
+    "microwave": "evobt.tasks.microwave:MicrowaveTask",
 }
 
 
