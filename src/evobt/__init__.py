@@ -15,4 +15,11 @@ from evobt.version import __version__
 with contextlib.suppress(ImportError):
     import evobt.fast.variation as _compiled_loops  # noqa: F401
 
+# The planner repairs its plans on sampled episodes; it sits below the evaluators, which score
+# the paper's task compiled, so they are handed to it here.
+from evobt.evaluate.scoring import make_task_scorer  # noqa: E402
+from evobt.plan.repair import register_scorer  # noqa: E402
+
+register_scorer(make_task_scorer)
+
 __all__ = ["Evaluation", "__version__", "check_task", "evaluate", "evaluate_many"]

@@ -65,7 +65,8 @@ def _checked(where: str, text: str, task: Task, pool: str) -> str:
 def _read(source: str, config: LearnConfig, task: Task) -> _Source:
     if source == PLAN:
         try:
-            planned = planned_tree(task, config.faults, config.pool, config.plan_alternatives)
+            planned = planned_tree(task, config.faults, config.pool, config.plan_alternatives, config.plan_repair,
+                                   config.seed)
             lines = [("--init plan: ", tree_to_text(planned))]
         except EvobtError as exc:
             raise EvobtError(f"--init plan: {exc}") from None

@@ -99,6 +99,9 @@ class LearnConfig:
     # the plan (start_from_plan, --init plan) tries in turn the uncertain actions that make a
     # condition true (scenario 2: each table); false, the first of them only
     plan_alternatives: bool = False
+    # the plan (start_from_plan, --init plan) is repaired on sampled episodes of the run's
+    # fault level, drawn from its seed (evobt.plan.repair); false, the tidy plan
+    plan_repair: bool = False
     # the evobt version that wrote this configuration (empty: this version)
     version: str = ""
 
@@ -115,7 +118,7 @@ class LearnConfig:
             object.__setattr__(self, "pool", pool)
         _check(self, task)
         if self.start_from_plan and not self.initial_trees and getattr(task, "planning_model", None) is not None:
-            planned = planned_tree(task, self.faults, self.pool, self.plan_alternatives)
+            planned = planned_tree(task, self.faults, self.pool, self.plan_alternatives, self.plan_repair, self.seed)
             object.__setattr__(self, "initial_trees", (tree_to_text(planned),))
         object.__setattr__(
             self, "initial_trees", initial_tree_texts(self.initial_trees, task, self.pool, self.population)
@@ -156,14 +159,14 @@ class LearnConfig:
         """Plain values, as ``config.toml`` and checkpoints hold them. ``initial_trees`` is
         left out when empty, so that a run without initial trees writes the configuration
         that folders written before the field existed hold (and those folders resume); so
-        are ``start_from_plan`` and ``plan_alternatives`` when false, the polishing fields
+        are ``start_from_plan``, ``plan_alternatives`` and ``plan_repair`` when false, the polishing fields
         when polishing is off, and ``polish_branches`` and ``polish_quick_screen`` when
         false or 0. ``version`` says which evobt wrote them (see :func:`make_config`)."""
         values = asdict(self)
         trees = values.pop("initial_trees")
         if trees:
             values["initial_trees"] = list(trees)
-        for name in ("start_from_plan", "plan_alternatives"):
+        for name in ("start_from_plan", "plan_alternatives", "plan_repair"):
             if not values[name]:
                 del values[name]
         if not values["polish_edits"]:
@@ -222,7 +225,8 @@ def _check(config: LearnConfig, task: Task) -> None:
         ):
             raise EvobtError(f"{name} must be a finite number, not {value!r}")
         object.__setattr__(config, name, float(value))
-    flags = ("reevaluate", "fresh_offspring", "simplify", "start_from_plan", "plan_alternatives", "polish_branches")
+    flags = ("reevaluate", "fresh_offspring", "simplify", "start_from_plan", "plan_alternatives", "plan_repair",
+             "polish_branches")
     for name in flags:
         if not isinstance(getattr(config, name), bool):
             raise EvobtError(f"{name} must be true or false")

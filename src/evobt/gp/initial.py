@@ -36,9 +36,10 @@ def initial_tree_texts(values: object, task: Task, pool: str, population: int) -
     return tuple(texts)
 
 
-def planned_tree(task: Task, faults: str, pool: str, alternatives: bool) -> Tree:
+def planned_tree(task: Task, faults: str, pool: str, alternatives: bool, repair: bool = False, seed: int = 0) -> Tree:
     """The planner's tree for a run's task, fault level and pool (``--init plan``);
-    ``alternatives``: see :func:`evobt.plan.make_plan`."""
+    ``alternatives``, and ``repair`` on sampled episodes drawn from the run's ``seed``: see
+    :func:`evobt.plan.make_plan`."""
     from evobt.plan import make_plan  # the planner simulates episodes: only runs that start from a plan load it
 
-    return make_plan(task, faults=faults, pool=pool, alternatives=alternatives).tree
+    return make_plan(task, faults=faults, pool=pool, alternatives=alternatives, repair=repair, seed=seed).tree

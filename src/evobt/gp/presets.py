@@ -4,15 +4,16 @@ Four are offered:
 
 - ``default``: evobt's best search of this version (see ``CHANGELOG.md`` for what it is
   and how it changed). Today: the racing search, started from the planner's tree, which
-  tries uncertain actions in turn, its chosen tree polished with single edits and
-  guarded branches, on at most 5 million episodes.
+  tries uncertain actions in turn and is repaired on sampled episodes of the run's level,
+  its chosen tree polished with single edits and guarded branches, on at most 5 million
+  episodes.
 - ``racing``: the racing search from random trees, with neither planning nor polishing.
 - ``paper``: the paper's GP (Table I).
 - ``authors-code``: the paper's GP as the authors' script runs it (4 mutants per
   mutation parent; mutation 50 % add, 20 % delete, 30 % change).
 
 The steps from ``racing`` to ``default`` are switches of the configuration
-(``start_from_plan``, ``plan_alternatives``, ``polish_edits``, ``polish_branches``, ...),
+(``start_from_plan``, ``plan_alternatives``, ``plan_repair``, ``polish_edits``, ``polish_branches``, ...),
 which ``evobt experiment search`` sets one by one.
 
 Earlier versions named each step a preset. Those names stay, frozen, so that a
@@ -39,7 +40,7 @@ _PLAN_ALTERNATIVES_RACING_POLISH_BRANCHES = {
 }
 
 OFFERED_PRESETS: dict[str, dict[str, Any]] = {
-    "default": dict(_PLAN_ALTERNATIVES_RACING_POLISH_BRANCHES),
+    "default": {**_PLAN_ALTERNATIVES_RACING_POLISH_BRANCHES, "plan_repair": True},
     "racing": dict(_RACING),
     "paper": {"search": "paper-gp"},
     "authors-code": {"search": "paper-gp", "mutation_offspring": 4, "p_add": 0.5, "p_delete": 0.2, "p_change": 0.3},

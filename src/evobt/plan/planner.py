@@ -13,8 +13,10 @@ the goal conditions and play it in the simulator. While the episode fails:
   about its needs the tree cannot check (:mod:`evobt.plan.prepare`), once.
 
 It stops when the goal holds at the end of the episode, or when nothing more can be
-expanded. The tree it gives obeys the GP's structural rules and uses only the run's
-pool, so learning can start from it as it is.
+expanded. With ``repair``, at a level where actions fail or the start varies, the plan is
+then repaired on sampled episodes of that level (:mod:`evobt.plan.repair`). The tree it
+gives obeys the GP's structural rules and uses only the run's pool, so learning can start
+from it as it is.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from evobt.genome.forms import tree_to_text
 from evobt.genome.rules import rule_violations
 from evobt.genome.tokens import FALLBACK, Tree
 from evobt.plan.prepare import shortest_preparation, usable_rules
+from evobt.plan.repair import Repair, repair_plan
 from evobt.plan.shape import (
     Control,
     Node,
@@ -54,7 +57,8 @@ class PlanError(EvobtError):
 @dataclass(frozen=True)
 class Plan:
     """The planned tree; ``reached``: the goal holds at the end of the simulated
-    episode at ``level``; ``stopped``: why planning ended short of it."""
+    episode at ``level``; ``stopped``: why planning ended short of it; ``repair``: what
+    repairing it on the run's level did (None: not repaired)."""
 
     tree: Tree
     goal: tuple[str, ...]
@@ -63,6 +67,7 @@ class Plan:
     expansions: int
     reached: bool
     stopped: str = ""
+    repair: Repair | None = None
 
     @property
     def text(self) -> str:
@@ -118,13 +123,16 @@ class _Planner:
 
     def achiever(self, name: str, wanted_by: ActionRule | None) -> ActionRule:
         """The rule to make condition ``name`` true: of an action in the pool, not needing
-        the condition itself; first the one that also brings about most of what the rule
-        wanting the condition needs and cannot check."""
+        the condition itself; first one that needs nothing only the world makes true, then
+        the one that also brings about most of what the rule wanting the condition needs
+        and cannot check."""
         usable = self.usable_achievers(name)
         if not usable:
             raise PlanError(f"no action in pool {self.pool!r} makes {name!r} true, so the goal cannot be reached")
         wanted = set(wanted_by.needs) - self.checked if wanted_by else set()
-        return max(usable, key=lambda rule: (len(wanted & set(rule.makes_true)), -usable.index(rule)))
+        world_made = set(self.model.world_made())
+        return max(usable, key=lambda rule: (not set(rule.needs) & world_made, len(wanted & set(rule.makes_true)),
+                                             -usable.index(rule)))
 
     def expected(self, state: frozenset[str], rule: ActionRule) -> frozenset[str]:
         """What should hold when ``rule``'s action is reached: ``state``, after the checked
@@ -188,7 +196,8 @@ class _Planner:
 
     # ----- the loop -----
 
-    def run(self) -> Plan:
+    def run(self) -> tuple[Node, int, str]:
+        """The tidy plan's tree, its expansions, and why it stopped short of the goal ('' if not)."""
         root: Node = sequence([Step(name) for name in self.goal])
         stopped = ""
         expansions = 0
@@ -205,6 +214,9 @@ class _Planner:
             if expansions >= MAX_EXPANSIONS:
                 stopped = f"{MAX_EXPANSIONS} expansions did not reach the goal"
                 break
+            if culprit.token in self.model.world_made():
+                stopped = f"only the world makes {culprit.token!r} true"
+                break
             expansions += 1
             if culprit.token in self.conditions:
                 root = replace(root, culprit, self.expand_condition(culprit, trace.state))
@@ -212,10 +224,10 @@ class _Planner:
                 stopped = self.prepare(root, culprit, trace)
                 if stopped:
                     break
-        root = self.within_rules(root, trace.state)
-        tree = to_tokens(root)
-        reached = simulate(self.task, self.level, self.model, root, self.goal).goal_holds
-        return Plan(tree, self.goal, self.level, self.pool, expansions, reached, "" if reached else stopped)
+        return self.within_rules(root, trace.state), expansions, stopped
+
+    def reaches(self, root: Node) -> bool:
+        return simulate(self.task, self.level, self.model, root, self.goal).goal_holds
 
     def within_rules(self, root: Node, state: frozenset[str]) -> Node:
         """A condition left as a last child (a goal that held from the start) is expanded
@@ -234,11 +246,14 @@ class _Planner:
 
 
 def make_plan(task: Any, *, faults: str | None = None, pool: str | None = None,
-              goal: Sequence[str] | None = None, alternatives: bool = True) -> Plan:
+              goal: Sequence[str] | None = None, alternatives: bool = True, repair: bool = False,
+              seed: int = 0) -> Plan:
     """Plan a tree for ``task`` at fault level ``faults`` (its pool by default) towards
     ``goal`` (the task's declared goal by default). ``alternatives``: try the uncertain
     rules that make a condition true in turn; without, the first one only (the plans of
-    the ``plan-racing`` presets, which learn from them)."""
+    the ``plan-racing`` presets, which learn from them). ``repair``: where ``faults`` is
+    not noise-free, repair the plan on sampled episodes of it, drawn from ``seed``
+    (:mod:`evobt.plan.repair`)."""
     model = _model_of(task)
     faults = faults if faults is not None else task.default_faults
     if faults not in task.fault_levels:
@@ -253,4 +268,11 @@ def make_plan(task: Any, *, faults: str | None = None, pool: str | None = None,
             raise PlanError(f"goal {name!r} is not a condition of task {task.name!r}")
         if name not in task.pools[pool].leaves:
             raise PlanError(f"goal {name!r} is not in pool {pool!r}, so no tree of the run can check it")
-    return _Planner(task, model, pool, planning_level(task, faults), goal, alternatives).run()
+    planner = _Planner(task, model, pool, planning_level(task, faults), goal, alternatives)
+    root, expansions, stopped = planner.run()
+    repaired = None
+    if repair and not noise_free(task, faults):
+        root, repaired = repair_plan(planner, root, faults, seed)
+    reached = planner.reaches(root)
+    return Plan(to_tokens(root), goal, planner.level, pool, expansions, reached, "" if reached else stopped,
+                repaired)

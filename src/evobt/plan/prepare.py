@@ -10,8 +10,7 @@ condition in the tree, with its own fallback, where the tree can react to it.
 
 from __future__ import annotations
 
-from collections import deque
-from collections.abc import Collection, Sequence
+from collections.abc import Callable, Collection, Sequence
 
 from evobt.tasks.planning import ActionRule
 
@@ -31,22 +30,50 @@ def shortest_preparation(state: frozenset[str], needs: Collection[str],
     ``state``; [] when they hold already, None when none of at most
     :data:`MAX_PREPARATION` do. Ties go to the rule declared first."""
     wanted = set(needs)
-    if wanted <= state:
-        return []
+    return shortest_run(state, lambda holding: wanted <= holding, rules)
+
+
+def shortest_run(state: frozenset[str], reached: Callable[[frozenset[str]], bool],
+                 rules: Sequence[ActionRule]) -> list[ActionRule] | None:
+    """The fewest rules, in order, after which ``reached`` holds, from ``state``; [] when it
+    holds already, None when none of at most :data:`MAX_PREPARATION` do. Ties go to the
+    rule declared first."""
+    runs = shortest_runs(state, reached, rules, 1)
+    return runs[0] if runs else None
+
+
+def shortest_runs(state: frozenset[str], reached: Callable[[frozenset[str]], bool],
+                  rules: Sequence[ActionRule], most: int) -> list[list[ActionRule]]:
+    """Up to ``most`` runs of the fewest rules after which ``reached`` holds, each ending
+    in a different state, in breadth-first order (rules in declaration order): [[]] when
+    it holds already, [] when no run of at most :data:`MAX_PREPARATION` does."""
+    if reached(state):
+        return [[]]
     seen = {state}
-    frontier: deque[tuple[frozenset[str], list[ActionRule]]] = deque([(state, [])])
-    while frontier:
-        holding, path = frontier.popleft()
-        if len(path) >= MAX_PREPARATION:
-            continue
-        for rule in rules:
-            if not set(rule.needs) <= holding:
-                continue
-            after = (holding - set(rule.makes_false)) | set(rule.makes_true)
-            if after in seen:
-                continue
-            if wanted <= after:
-                return [*path, rule]
-            seen.add(after)
-            frontier.append((after, [*path, rule]))
-    return None
+    level: list[tuple[frozenset[str], list[ActionRule]]] = [(state, [])]
+    while level and len(level[0][1]) < MAX_PREPARATION:
+        found: list[list[ActionRule]] = []
+        following = []
+        for holding, path in level:
+            for rule in rules:
+                if not set(rule.needs) <= holding:
+                    continue
+                after = apply(holding, rule)
+                if after in seen:
+                    continue
+                seen.add(after)
+                if reached(after):
+                    found.append([*path, rule])
+                    if len(found) >= most:
+                        return found
+                else:
+                    following.append((after, [*path, rule]))
+        if found:
+            return found
+        level = following
+    return []
+
+
+def apply(state: frozenset[str], rule: ActionRule) -> frozenset[str]:
+    """What holds after ``rule`` in ``state``."""
+    return (state - set(rule.makes_false)) | set(rule.makes_true)

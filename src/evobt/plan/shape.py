@@ -19,20 +19,24 @@ from evobt.tasks.planning import ActionRule
 @dataclass(eq=False)
 class Step:
     """A leaf. ``rule``: the rule an action is there for; ``wanted_by``: the rule whose
-    needs a condition checks; ``prepared``: the action's unchecked needs were seen to."""
+    needs a condition checks; ``prepared``: the action's unchecked needs were seen to;
+    ``added``: the repair that put it in (0: planned)."""
 
     token: str
     rule: ActionRule | None = None
     wanted_by: ActionRule | None = None
     prepared: bool = False
+    added: int = 0
 
 
 @dataclass(eq=False)
 class Control:
-    """A Sequence (``s(``) or Fallback (``f(``) of children, in tick order."""
+    """A Sequence (``s(``) or Fallback (``f(``) of children, in tick order; ``added``: the
+    repair that put it in (0: planned)."""
 
     kind: str
     children: list[Node] = field(default_factory=list)
+    added: int = 0
 
 
 Node = Step | Control
@@ -114,3 +118,70 @@ def last_child_conditions(node: Node, is_condition: set[str]) -> Iterator[Step]:
 
 def sequence(children: list[Node]) -> Control:
     return Control(SEQUENCE, children)
+
+
+def clone(node: Node) -> Node:
+    """A copy of the tree: new nodes, the same rules."""
+    if isinstance(node, Step):
+        return Step(node.token, node.rule, node.wanted_by, node.prepared, node.added)
+    return Control(node.kind, [clone(child) for child in node.children], node.added)
+
+
+def mark(node: Node, added: int) -> Node:
+    """``node`` and everything in it marked as put in by repair ``added``."""
+    node.added = added
+    if isinstance(node, Control):
+        for child in node.children:
+            mark(child, added)
+    return node
+
+
+def without(root: Node, added: int) -> Node:
+    """``root`` without what repair ``added`` put in (a new root, when that leaves one)."""
+    tree = clone(root)
+    assert isinstance(tree, Control), "repairs are put into control nodes"
+
+    def prune(node: Control) -> None:
+        node.children = [child for child in node.children if child.added != added]
+        for child in node.children:
+            if isinstance(child, Control):
+                prune(child)
+        node.children = [child for child in node.children if isinstance(child, Step) or child.children]
+
+    prune(tree)
+    return tree
+
+
+Path = tuple[int, ...]
+"""A node's place: the child index at each level from the root."""
+
+
+def path_to(root: Node, target: Node) -> Path | None:
+    """Where ``target`` is in ``root``, or None."""
+    if root is target:
+        return ()
+    if isinstance(root, Control):
+        for index, child in enumerate(root.children):
+            found = path_to(child, target)
+            if found is not None:
+                return (index, *found)
+    return None
+
+
+def node_at(root: Node, path: Path) -> Node:
+    node = root
+    for index in path:
+        assert isinstance(node, Control), "a path goes through control nodes"
+        node = node.children[index]
+    return node
+
+
+def insert_before(root: Node, path: Path, new: Node) -> Node:
+    """``root`` with ``new`` run right before the node at ``path``: a sibling before it in a
+    Sequence, else the node becomes ``s( new node )``."""
+    target = node_at(root, path)
+    parent = node_at(root, path[:-1]) if path else None
+    if isinstance(parent, Control) and parent.kind == SEQUENCE:
+        parent.children.insert(path[-1], new)
+        return root
+    return replace(root, target, sequence([new, target]))

@@ -24,7 +24,7 @@ from evobt.rng import RandomStream
 from evobt.tasks.planning import ActionRule, PlanningModel
 
 PLANNING_STREAM = RandomStream.for_episode(0, 0).state
-"""Every simulated episode of the planner starts from this stream: it plans one episode."""
+"""The tidy plan's episodes start from this stream: it plans one episode."""
 
 
 @dataclass
@@ -38,6 +38,9 @@ class Trace:
     state: frozenset[str]
     """The conditions that hold in the final world and the facts believed true."""
     goal_holds: bool
+    seen: dict[int, tuple[frozenset[str], frozenset[str]]] = field(default_factory=dict)
+    """When recorded: keyed by ``id`` of each :class:`Step` that was ticked, what held just
+    before its first tick and just before its last."""
 
     def status(self, node: PlanNode) -> Status | None:
         """The status ``node`` returned on the last tick (None: not ticked then)."""
@@ -75,10 +78,21 @@ class _Watch:
     statuses: dict[int, tuple[int, Status]] = field(default_factory=dict)
     before: frozenset[str] = frozenset()
     """What held just before the action now acting."""
+    recording: bool = False
+    seen: dict[int, tuple[frozenset[str], frozenset[str]]] = field(default_factory=dict)
+    snapshot: frozenset[str] | None = None
+    """What holds now, while no action has been ticked since it was asked."""
 
     def holds(self) -> frozenset[str]:
         true = {name for name, probe in self.probes.items() if _ask(probe)}
         return frozenset(true | self.facts)
+
+    def record(self, step: Step) -> None:
+        """Remember what holds as ``step`` is ticked (first and last time)."""
+        if self.snapshot is None:
+            self.snapshot = self.holds()
+        first = self.seen.get(id(step), (self.snapshot,))[0]
+        self.seen[id(step)] = (first, self.snapshot)
 
     def performed(self, step: Step) -> None:
         """Apply the effects on facts of the rule the action just succeeded by."""
@@ -118,10 +132,14 @@ class _WatchedLeaf:
         self.behavior.initialise()
 
     def update(self) -> Status:
+        if self.watch.recording:
+            self.watch.record(self.step)
         acting = self.is_action and self.previous == Status.RUNNING
         if acting:
             self.watch.about_to_act()
         status = self.behavior.update()
+        if self.is_action:
+            self.watch.snapshot = None
         if acting and status == Status.SUCCESS:
             self.watch.performed(self.step)
         self.previous = status
@@ -145,12 +163,14 @@ class _CountedRoot:
         self.root.halt()
 
 
-def simulate(task: Any, level: str, model: PlanningModel, tree: PlanNode, goal: tuple[str, ...]) -> Trace:
-    """One episode of ``tree`` at ``level``, from the planner's fixed stream."""
+def simulate(task: Any, level: str, model: PlanningModel, tree: PlanNode, goal: tuple[str, ...],
+             stream: int = PLANNING_STREAM, record: bool = False) -> Trace:
+    """One episode of ``tree`` at ``level``, from the stream of state ``stream`` (the
+    planner's fixed one by default); ``record``: keep what held as each leaf was ticked."""
     try:
-        world = task.reset(task.fault_levels[level], RandomStream(PLANNING_STREAM))
+        world = task.reset(task.fault_levels[level], RandomStream(stream))
         named = sorted(name for name in model.names() | set(goal) if task.vocabulary.is_condition(name))
-        watch = _Watch(model, {name: task.make_behavior(name, world) for name in named})
+        watch = _Watch(model, {name: task.make_behavior(name, world) for name in named}, recording=record)
         steps = iter(leaves(tree))
 
         def watched(token: str) -> Behavior:
@@ -166,4 +186,4 @@ def simulate(task: Any, level: str, model: PlanningModel, tree: PlanNode, goal: 
         raise EvobtError(f"the task's simulator failed while planning: {type(exc).__name__}: {exc}") from None
     last = {key: status for key, (tick, status) in watch.statuses.items() if tick == watch.tick}
     state = watch.holds()
-    return Trace(root.last, ticks, last, state, all(name in state for name in goal))
+    return Trace(root.last, ticks, last, state, all(name in state for name in goal), watch.seen)
