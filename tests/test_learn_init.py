@@ -116,7 +116,7 @@ def test_the_default_preset_plans_scenario_2_with_its_alternatives(tmp_path: Pat
 
     task = PickPlaceTask(2)
     default = make_config({"scenario": 2, "faults": "stoch3"})
-    assert default.initial_trees == (make_plan(task, faults="stoch3").text,) and default.plan_alternatives
+    assert default.initial_trees == (make_plan(task, faults="stoch3", repair=True).text,) and default.plan_alternatives
     assert default.to_dict()["plan_alternatives"] is True
     for preset in ("plan-racing", "plan-racing-polish", "plan-racing-polish-branches"):
         older = make_config({"preset": preset, "scenario": 2, "faults": "stoch3"})

@@ -136,10 +136,14 @@ class _Planner:
 
     def expected(self, state: frozenset[str], rule: ActionRule) -> frozenset[str]:
         """What should hold when ``rule``'s action is reached: ``state``, after the checked
-        needs that do not hold yet were brought about by their own achievers."""
+        needs that do not hold yet were brought about by their own achievers (what only the
+        world makes true, it has: the action is reached only then)."""
         holding = frozenset(state)
+        world_made = set(self.model.world_made())
         for name in rule.needs:
-            if name in self.checked and name not in holding:
+            if name in world_made:
+                holding |= {name}
+            elif name in self.checked and name not in holding:
                 achiever = self.achiever(name, rule)
                 path = shortest_preparation(holding, achiever.needs, self.preparing(achiever))
                 if path is None:

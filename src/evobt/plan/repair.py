@@ -58,8 +58,9 @@ from evobt.rng import RandomStream, mix64, stream_state
 from evobt.tasks.planning import ActionRule, PlanningModel
 
 SAMPLED_EPISODES = 100
-"""Episodes of the run's level the plan is repaired on; as many more, held out, check each
-repair."""
+"""Episodes of the run's level the plan is repaired on."""
+HELD_OUT = 200
+"""Episodes more, of the same level and seed, that check each repair before it is kept."""
 MAX_REPAIRS = 24
 """Expansions kept at most."""
 SCREEN = 5
@@ -166,7 +167,7 @@ class _Repairer:
         self.planner, self.level, self.seed = planner, level, seed
         self.task, self.model = planner.task, planner.model
         self.streams = [stream_state(repair_seed(seed), k) for k in range(episodes)]
-        self.held_out = list(range(episodes, 2 * episodes))
+        self.held_out = list(range(episodes, episodes + HELD_OUT))
         self.batch = _episode_scorer(self.task, level, repair_seed(seed))
         self.rules = [rule for rule in planner.model.rules if rule.action in planner.actions]
         self.pool_leaves = set(planner.task.pools[planner.pool].leaves)
@@ -288,8 +289,8 @@ class _Repairer:
             if wins <= losses or fitness < 0:
                 continue
             more_wins, more_losses, fitness = _gain(self.score(tree, held_out=True), self.score(current, held_out=True))
-            if more_wins >= more_losses and fitness >= 0 and _by_chance(wins + more_wins,
-                                                                        losses + more_losses) < SIGNIFICANCE:
+            if more_wins > more_losses and fitness >= 0 and _by_chance(wins + more_wins,
+                                                                       losses + more_losses) < SIGNIFICANCE:
                 return candidate, self.score(tree)
         return None
 
@@ -433,11 +434,14 @@ class _Repairer:
         return passed
 
     def rule_needs(self, step: Step, state: frozenset[str]) -> frozenset[str]:
-        """The needs of the rule ``step``'s action acts by in ``state`` (its own, if none applies)."""
+        """The needs of the rule ``step`` is there for, as planned; else of the rule its
+        action acts by in ``state`` (none, if none applies)."""
+        if step.rule is not None:
+            return frozenset(step.rule.needs)
         for rule in self.model.rules:
             if rule.action == step.token and set(rule.needs) <= state:
                 return frozenset(rule.needs)
-        return frozenset(step.rule.needs) if step.rule is not None else frozenset()
+        return frozenset()
 
     def guards(self, run: list[ActionRule], start: frozenset[str], after: frozenset[str]) -> list[str]:
         """Conditions of the pool false at ``start`` and true after ``run``: those its last
