@@ -74,6 +74,7 @@ def test_every_block_runs_in_order(in_empty_folder: Path) -> None:
     output = printed.getvalue()
     assert "default_faults 'slipery' is not one of the fault levels (deterministic, slippery)" in output
     assert "completed 100%" in output or "completed 9" in output
-    assert "f( cup_on_shelf? s( f( holding? grasp ) place_on_shelf ) ) True" in output
+    assert "f( cup_on_shelf? s( f( holding? s( cup_on_table? grasp ) ) place_on_shelf ) ) True" in output
+    assert "'cup_on_floor?' true, only the world" in output and "it completes every sampled episode" in output
     assert (in_empty_folder / "runs" / "cup-cli" / "final.json").exists()
     assert (in_empty_folder / "experiments" / "cup" / "summary.md").exists()

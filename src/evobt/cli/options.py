@@ -48,7 +48,8 @@ def non_negative_number(text: str) -> float:
 def add_task_options(parser: argparse.ArgumentParser) -> None:
     """--task, and the pick-and-place options (left None when not given, so that another task can refuse them)."""
     parser.add_argument(
-        "--task", default="pickplace", help="pickplace (default), bricks, bricks-clutter, or package.module:NAME"
+        "--task", default="pickplace",
+        help="pickplace (default), bricks, bricks-clutter, microwave, or package.module:NAME",
     )
     parser.add_argument("--scenario", type=int, choices=(1, 2, 3), help="pickplace scenario (default 1)")
     parser.add_argument(

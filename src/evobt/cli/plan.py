@@ -40,8 +40,8 @@ def repair_line(plan: Plan) -> str:
     if repair is None:
         return ""
     return (f"repaired on {repair.episodes} sampled episodes of {repair.level!r} (seed {repair.seed}): it completes "
-            f"{repair.completed} of them, the tidy plan {repair.completed_before}; {repair.expansions} expansions "
-            f"kept; {repair.outcome}; {repair.played} episodes played")
+            f"{repair.completed} of them, the tidy plan {repair.completed_before}; {repair.expansions} "
+            f"expansion{'' if repair.expansions == 1 else 's'} kept; {repair.outcome}; {repair.played} episodes played")
 
 
 def run(args: argparse.Namespace) -> int:
