@@ -114,6 +114,19 @@ def _by_chance(wins: int, losses: int) -> float:
     return sum(math.comb(differing, count) for count in range(wins, differing + 1)) / 2**differing
 
 
+def _episodes(count: int) -> str:
+    return f"{count} episode{'' if count == 1 else 's'}"
+
+
+def _why_not(failing: int, by_faults: int) -> str:
+    """Why repair stopped with ``failing`` sampled episodes not completed, ``by_faults`` of
+    them failed by faults."""
+    if by_faults == failing:
+        return f"the {_episodes(failing)} it does not complete fail by faults"
+    more = f" ({by_faults} more fail by faults)" if by_faults else ""
+    return f"no rule helps the {_episodes(failing - by_faults)} stuck on what they lack{more}"
+
+
 class _Repairer:
     def __init__(self, planner: Expander, level: str, seed: int, episodes: int) -> None:
         self.planner, self.level, self.seed = planner, level, seed
@@ -150,21 +163,17 @@ class _Repairer:
         outcomes = self.score(to_tokens(root))
         before = sum(done for _, done in outcomes)
         expansions = 0
-        outcome = ""
-        while not outcome:
+        while True:
             failing = [k for k, (_, done) in enumerate(outcomes) if not done]
             if not failing:
                 outcome = "it completes every sampled episode"
                 break
             if expansions >= MAX_REPAIRS:
-                outcome = f"{MAX_REPAIRS} expansions were kept; {len(failing)} episodes still fail"
+                outcome = f"{MAX_REPAIRS} expansions were kept; {_episodes(len(failing))} still fail"
                 break
             found, by_faults = self.repair_one(root, outcomes, failing)
             if found is None:
-                outcome = (f"the {len(failing)} episodes it does not complete fail by faults"
-                           if by_faults == len(failing) else
-                           f"no rule helps the {len(failing) - by_faults} episodes stuck on what they lack"
-                           + (f" ({by_faults} more fail by faults)" if by_faults else ""))
+                outcome = _why_not(len(failing), by_faults)
                 break
             root, outcomes = found
             expansions += 1
