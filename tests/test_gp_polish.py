@@ -230,7 +230,7 @@ QUICK = {"generations": 40, "islands": 2, "select_episodes": 200, "confirm_episo
 
 def test_a_polished_run_reports_its_edits_and_a_confirmed_tree(tmp_path: Path) -> None:
     folder = tmp_path / "run"
-    learn(make_config({**QUICK, "faults": "stoch3", "seed": 4}), folder, quiet=True)
+    learn(make_config({**QUICK, "faults": "stoch3", "seed": 4, "plan_repair": False}), folder, quiet=True)
     best = json.loads((folder / "best.json").read_text())
     choice = best["final_choice"]
     assert choice["polish_edits"] >= 1 and choice["polished_fitness"] > choice["selected_fitness"]

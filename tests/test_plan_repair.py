@@ -253,3 +253,12 @@ def test_a_recorded_trace_keeps_what_held_as_each_leaf_was_first_and_last_ticked
     assert "has_key?" not in first and "has_key?" in last
     assert trace.seen[id(walk)][0] >= {"has_key?", "door_open?"}
     assert simulate(task, "deterministic", task.planning_model, tree, ("through?",)).seen == {}
+
+
+def test_a_simulator_that_fails_while_repairing_is_one_error() -> None:
+    class Breaks(WindyDoor):
+        def score_episode(self, tree, faults, stream):
+            raise ZeroDivisionError("division by zero")
+
+    with pytest.raises(EvobtError, match="simulator failed while repairing the plan: ZeroDivisionError"):
+        make_plan(Breaks(), faults="windy", repair=True)

@@ -26,6 +26,7 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from evobt.errors import EvobtError
 from evobt.genome.rules import rule_violations
 from evobt.genome.tokens import Tree
 from evobt.plan.candidates import Candidates, Expander
@@ -142,7 +143,13 @@ class _Repairer:
     # ----- playing -----
 
     def play(self, tree: Tree, episodes: list[int]) -> Outcomes:
-        fitness, completed = self.batch([tree] * len(episodes), episodes)
+        try:
+            fitness, completed = self.batch([tree] * len(episodes), episodes)
+        except EvobtError:
+            raise
+        except Exception as exc:
+            raise EvobtError(f"the task's simulator failed while repairing the plan: {type(exc).__name__}: {exc}"
+                             ) from None
         self.played += len(episodes)
         return [(float(value), bool(done)) for value, done in zip(fitness, completed, strict=True)]
 
