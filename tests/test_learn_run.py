@@ -26,8 +26,9 @@ SEARCHES = {
         "preset": "racing", "faults": "stoch3", "generations": 100, "seed": 3, "final_episodes": 50, "islands": 2,
         "restart_after": 30, "select_episodes": 100, "confirm_episodes": 100,
     },
-    "polish": {
-        "preset": "plan-racing-polish-branches", "faults": "stoch3", "generations": 60, "seed": 3, "final_episodes": 50,
+    "default": {
+        "preset": "default", "faults": "stoch3", "generations": 60, "seed": 3, "final_episodes": 50,
+        "stop_min_generations": 8,
         "islands": 2, "restart_after": 30, "select_episodes": 100, "confirm_episodes": 100, "polish_screen": 20,
         "polish_check": 200,
     },
@@ -83,7 +84,8 @@ def test_a_run_folder_holds_every_result_file(reference_run: Path, small: dict[s
     header = (reference_run / "log.csv").read_text().splitlines()[0]
     assert header == "generation,episodes,best_fitness,mean_fitness,best_length,wall_s"
     rows = log_without_wall(reference_run)[1:]
-    assert [int(row[0]) for row in rows] == list(range(small["generations"]))
+    settled = json.loads((reference_run / "meta.json").read_text())["stop_reason"] == "best tree settled"
+    assert [int(row[0]) for row in rows] == list(range(len(rows) if settled else small["generations"]))
     episodes = [int(row[1]) for row in rows]
     config = make_config(small)
     shared = len(config.initial_trees)  # every island starts from them; they are scored once
@@ -256,8 +258,9 @@ def test_a_damaged_newest_block_of_the_genome_file_falls_back_to_the_previous_ch
     reference_run: Path, small: dict[str, object], tmp_path: Path
 ) -> None:
     folder = tmp_path / "run"
-    every = int(small["generations"]) // 4
-    stopped_run(small, folder, int(small["generations"]) - 10, every=every)
+    generations = len(log_without_wall(reference_run)) - 1  # the default search may stop before its last
+    every = generations // 4
+    stopped_run(small, folder, generations - 10, every=every)
     genomes = folder / "checkpoint" / "genomes.bin"
     data = bytearray(genomes.read_bytes())
     data[-1] ^= 0x01  # the block of the newest checkpoint (generation 3 * every)
@@ -343,3 +346,77 @@ def test_resuming_a_finished_run_changes_nothing(reference_run: Path) -> None:
     result = resume(reference_run, quiet=True)
     assert result.finished
     assert {p: p.read_bytes() for p in reference_run.rglob("*") if p.is_file()} == before
+
+
+def test_a_time_limit_stops_evolving_and_is_recorded(tmp_path: Path) -> None:
+    folder = tmp_path / "limited"
+    result = evobt("learn", "--faults", "stoch3", "--generations", "1000000", "--episode-budget", "1000000000",
+                   "--time-limit", "1.5s", "--out", str(folder), "--quiet", "--workers", "1")
+    assert result.returncode == 0, result.stderr
+    meta = json.loads((folder / "meta.json").read_text())
+    assert meta["stop_reason"] == "time limit reached" and meta["time_limit_s"] == 1.5
+    assert 'time_limit_s = 1.5' in (folder / "config.toml").read_text()
+    rows = log_without_wall(folder)
+    assert 1 < len(rows) < 1_000_000 and (folder / "final.json").exists()
+
+
+@pytest.mark.parametrize(
+    ("words", "message"),
+    [
+        (["--time-limit", "soon"], "'soon' is not a duration such as 90s, 15m, 2h or 1h30m"),
+        (["--time-limit", "0s"], "'0s' must be a positive duration"),
+        (["--workers", "-1"], "-1 is out of range (from 0 to 4096)"),
+        (["--executor", "slurm"], "invalid choice: 'slurm'"),
+    ],
+)
+def test_bad_worker_and_time_options_are_one_line(words: list[str], message: str, tmp_path: Path) -> None:
+    result = evobt("learn", *words, "--out", str(tmp_path / "x"))
+    assert result.returncode == 2 and message in result.stderr and len(result.stderr.splitlines()) == 1
+
+
+def test_durations_read_as_people_write_them() -> None:
+    from evobt.cli.options import duration
+
+    assert [duration(text) for text in ("90", "90s", "15m", "2h", "1h30m", "0.5h", "1d")] == [
+        90.0, 90.0, 900.0, 7200.0, 5400.0, 1800.0, 86400.0,
+    ]
+
+
+@pytest.mark.parametrize(
+    ("values", "message"),
+    [
+        ({"workers": 5000}, "workers must be from 0 (one per core) to 4096"),
+        ({"executor": "slurm"}, "unknown executor 'slurm'; known: local, ray"),
+        ({"ray_address": "host:1"}, "ray_address is for the ray executor"),
+        ({"time_limit_s": -1}, "time_limit_s must be 0 (no limit) or positive"),
+    ],
+)
+def test_bad_execution_values_are_refused(values: dict[str, object], message: str) -> None:
+    from evobt.errors import EvobtError
+
+    with pytest.raises(EvobtError, match=__import__("re").escape(message)):
+        make_config({"faults": "deterministic", **values})
+
+
+def test_a_run_that_forgets_the_genomes_that_left_its_search_is_the_same_run(
+    reference_run: Path, small: dict[str, object], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """With the cache cut to its live genomes every generation, the run does not change: the
+    search refuses forgotten genomes as before and never reads anything else of them."""
+    import evobt.learn.session as session
+
+    monkeypatch.setattr(session, "ENTRIES_KEPT", 100)
+    forgotten: list[int] = []
+    original = session.FitnessCache.forget
+
+    def counting(self: session.FitnessCache, keep: object) -> int:
+        gone = original(self, keep)  # type: ignore[arg-type]
+        forgotten.append(gone)
+        return gone
+
+    monkeypatch.setattr(session.FitnessCache, "forget", counting)
+    learn(make_config(small), tmp_path / "forgetful", quiet=True)
+    assert comparable(tmp_path / "forgetful") == comparable(reference_run)
+    if small["preset"] != "paper":  # the paper's GP with fresh offspring forgets all but its population
+        assert sum(forgotten) > 1000
+    assert forgotten

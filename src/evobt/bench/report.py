@@ -7,7 +7,10 @@ from pathlib import Path
 
 from evobt import __version__
 from evobt.bench import machine
+from evobt.bench.mujoco import mujoco_rows
+from evobt.bench.python_engine import engine_table
 from evobt.bench.run import ENGINES, LEVELS, Results
+from evobt.bench.sections import aligned
 
 # The authors' code on this kind of machine (issue 4): quoted, not measured by evobt.
 AUTHORS_EPISODES_PER_S = (500, 1200)
@@ -78,20 +81,43 @@ def rows(results: Results) -> list[tuple[str, ...]]:
                 *(f"{results.default_search_s.get(level, 0.0):.1f}" for level in LEVELS),
             )
         )
+    table.extend(mujoco_rows(results.mujoco, results.plan.mujoco_episodes))
     return table
 
 
 def text_table(results: Results) -> str:
-    table = [("measurement (scenario 1)", *LEVELS), *rows(results)]
-    widths = [max(len(row[column]) for row in table) for column in range(len(table[0]))]
-    lines = []
-    for number, row in enumerate(table):
-        cells = [row[0].ljust(widths[0])] + [cell.rjust(width) for cell, width in zip(row[1:], widths[1:], strict=True)]
-        lines.append("  ".join(cells))
-        if number == 0:
-            lines.append("  ".join("-" * width for width in widths))
+    lines = aligned([("measurement (scenario 1)", *LEVELS), *rows(results)])
     lines.append(f"start-up of one `evobt evaluate` process: {results.startup_s * 1000:.0f} ms")
+    if results.python_engine:
+        lines += ["", *aligned(engine_table(results.python_engine))]
+    lines += ["\n" + section.text() for section in results.sections]
     return "\n".join(lines)
+
+
+def python_engine_section(results: Results) -> list[str]:
+    """The engine for Python tasks before (node engine) and after (fast path), as markdown."""
+    if not results.python_engine:
+        return []
+    table = engine_table(results.python_engine)
+    first = results.python_engine[0]
+    return [
+        "## The engine for Python tasks",
+        "",
+        f"| {' | '.join(table[0])} |",
+        f"|{'---|' * len(table[0])}",
+        *(f"| {' | '.join(row)} |" for row in table[1:]),
+        "",
+        "- Episodes of a `SimulatorTask` (Python behaviors) per CPU second of the process (one core), at the "
+        "task's default level: the node engine (`score_episode_on_nodes`, node objects built every episode, "
+        "what every Python task ran on before), the fast path's Python loop (where its compiled loop is not "
+        "built) and the fast path (`score_episode`: the tree flattened once, the compiled tick loop calling "
+        f"the task's behaviors). About {first.episodes} episodes per case, the three taking turns every 50 "
+        f"episodes of a tree; medians of {first.repeats} repeats. Random trees come from the GP's operators "
+        "(`Operators.random_tree`) over the task's default pool, of lengths 4 to 30, each on its episodes "
+        "0, 1, ...",
+        "- The tutorial's cup task is the one of docs/tasks.md (`evobt.bench.cup_task`).",
+        "",
+    ]
 
 
 def markdown(results: Results, command: str) -> str:
@@ -133,7 +159,12 @@ def markdown(results: Results, command: str) -> str:
         "present, is a whole process with its run folder and final evaluation. The default-search row, when "
         "present, is one whole `evobt learn --faults F --seed 1` process with every default (the racing search, "
         "its final choice and polishing included), the run the 30 s aimed at for scenario 1 is about.",
+        f"- MuJoCo: whole `evobt evaluate --task mujoco --faults F --episodes {plan.mujoco_episodes} --json` "
+        f"processes on the Fig. 1 tree (physics episodes, MuJoCo's import included); median of "
+        f"{plan.mujoco_repeats}.",
         "",
+        *python_engine_section(results),
+        *(section.markdown() for section in results.sections),
     ]
     return "\n".join(lines)
 

@@ -28,10 +28,11 @@ from evobt.gp.presets import DEFAULT_PRESET, OFFERED_PRESETS, PRESETS
 from evobt.rng import MAX_SEED
 from evobt.tasks.base import Task, noise_free
 from evobt.tasks.pickplace.task import PickPlaceTask
-from evobt.tasks.registry import load_task
+from evobt.tasks.registry import load_task, scenario_options
 from evobt.version import __version__
 
 SEARCH_NAMES = ("racing", "paper-gp")
+EXECUTORS = ("local", "ray")
 
 
 
@@ -99,6 +100,23 @@ class LearnConfig:
     # the plan (start_from_plan, --init plan) tries in turn the uncertain actions that make a
     # condition true (scenario 2: each table); false, the first of them only
     plan_alternatives: bool = False
+    # the reported tree is tidied (evobt.gp.racing.tidy): every edit that only takes away is
+    # judged on tidy_episodes common episodes (0: no tidying)
+    tidy_episodes: int = 0
+    # the racing search stops evolving once its best settled tree (a whole race run) has not
+    # improved beyond its interval for stop_patience times the episodes spent when it last did
+    # (0: never), and for at least stop_min_generations generations
+    stop_patience: float = 0.0
+    stop_min_generations: int = 0
+    # stop evolving once the run has taken this many seconds of wall time (0: no limit); the
+    # final choice still runs. A run with a time limit depends on the machine's speed.
+    time_limit_s: float = 0.0
+    # how the run is carried out, never what it gives (left out when comparing runs):
+    # workers that score its batches (0: one per core, 1: the run's own process only),
+    # "local" processes or "ray" tasks, and the Ray cluster to join (empty: a private instance)
+    workers: int = 0
+    executor: str = "local"
+    ray_address: str = ""
     # the plan (start_from_plan, --init plan) is repaired on sampled episodes of the run's
     # fault level, drawn from its seed (evobt.plan.repair); false, the tidy plan
     plan_repair: bool = False
@@ -128,9 +146,7 @@ class LearnConfig:
         """The task object this configuration learns for."""
         if self.task == "pickplace":
             return _pickplace(self.scenario, self.delta)
-        if self.scenario != 1 or self.delta != 0:
-            raise EvobtError("scenario and delta are options of the pickplace task only")
-        return _load(self.task)
+        return _load(self.task, **scenario_options(self.scenario, self.delta))
 
     @property
     def reevaluates(self) -> bool:
@@ -172,7 +188,8 @@ class LearnConfig:
         if not values["polish_edits"]:
             for name in POLISH_FIELDS:
                 del values[name]
-        for name in ("polish_branches", "polish_quick_screen"):
+        for name in ("polish_branches", "polish_quick_screen", "time_limit_s", "stop_patience", "stop_min_generations",
+                     "tidy_episodes"):
             if name in values and not values[name]:
                 del values[name]
         return values
@@ -205,8 +222,8 @@ def _pickplace(scenario: object, delta: object) -> Task:
 
 
 @functools.cache
-def _load(spec: str) -> Task:
-    return load_task(spec)
+def _load(spec: str, **options: Any) -> Task:
+    return load_task(spec, **options)
 
 
 def _check(config: LearnConfig, task: Task) -> None:
@@ -230,7 +247,7 @@ def _check(config: LearnConfig, task: Task) -> None:
     for name in flags:
         if not isinstance(getattr(config, name), bool):
             raise EvobtError(f"{name} must be true or false")
-    for name in ("faults", "pool", "preset", "search", "version"):
+    for name in ("faults", "pool", "preset", "search", "version", "executor", "ray_address"):
         if not isinstance(getattr(config, name), str):
             raise EvobtError(f"{name} must be a string")
     if config.faults not in task.fault_levels:
@@ -243,6 +260,7 @@ def _check(config: LearnConfig, task: Task) -> None:
     if config.search not in SEARCH_NAMES:
         raise EvobtError(f"unknown search {config.search!r}; known searches: {', '.join(SEARCH_NAMES)}")
     _check_racing(config)
+    _check_execution(config)
     if config.delta < 0:
         raise EvobtError(f"delta must not be negative, not {config.delta}")
     if not 0 <= config.seed <= MAX_SEED:
@@ -295,9 +313,26 @@ def _check_racing(config: LearnConfig) -> None:
         raise EvobtError(f"polish_share must be above 0 and at most 100, not {config.polish_share}")
     if not 0 <= config.polish_quick_screen <= 10_000_000:
         raise EvobtError(f"polish_quick_screen must be from 0 (none) to 10000000, not {config.polish_quick_screen}")
+    if not 0 <= config.stop_patience <= 1000:
+        raise EvobtError(f"stop_patience must be from 0 (never stop early) to 1000, not {config.stop_patience}")
+    if not 0 <= config.tidy_episodes <= 10_000_000:
+        raise EvobtError(f"tidy_episodes must be from 0 (no tidying) to 10000000, not {config.tidy_episodes}")
+    if config.stop_min_generations < 0:
+        raise EvobtError(f"stop_min_generations must be 0 or positive, not {config.stop_min_generations}")
     for name in ("select_episodes", "confirm_episodes", "polish_screen", "polish_check"):
         if not 1 <= getattr(config, name) <= 10_000_000:
             raise EvobtError(f"{name} must be from 1 to 10000000, not {getattr(config, name)}")
+
+
+def _check_execution(config: LearnConfig) -> None:
+    if not 0 <= config.workers <= 4096:
+        raise EvobtError(f"workers must be from 0 (one per core) to 4096, not {config.workers}")
+    if config.executor not in EXECUTORS:
+        raise EvobtError(f"unknown executor {config.executor!r}; known: {', '.join(EXECUTORS)}")
+    if config.ray_address and config.executor != "ray":
+        raise EvobtError("ray_address is for the ray executor (executor = \"ray\")")
+    if config.time_limit_s < 0:
+        raise EvobtError(f"time_limit_s must be 0 (no limit) or positive, not {config.time_limit_s}")
 
 
 def _suggest(key: str) -> str:
@@ -327,9 +362,14 @@ def same_run(recorded: dict[str, Any], config: LearnConfig) -> bool:
     return _normalized(recorded) == _normalized(config.to_dict())
 
 
+EXECUTION_FIELDS = ("workers", "executor", "ray_address")
+"""Fields that say how a run is carried out, not what it gives: a run may resume with others."""
+
+
 def _normalized(values: dict[str, Any]) -> dict[str, Any]:
     merged = {**{f.name: f.default for f in fields(LearnConfig)}, "initial_trees": [], **values}
-    merged.pop("version")
+    for name in ("version", *EXECUTION_FIELDS):
+        merged.pop(name)
     return merged
 
 

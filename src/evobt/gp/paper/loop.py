@@ -18,7 +18,7 @@ from evobt.gp.cache import BatchScorer, FitnessCache
 from evobt.gp.config import LearnConfig
 from evobt.gp.paper.selection import elites
 from evobt.gp.paper.variation import MAX_ATTEMPTS, make_operators, make_tournament, make_variation
-from evobt.gp.search import Clock, Conclusion, GenerationRecord, SearchState, reached_end
+from evobt.gp.search import Clock, Conclusion, GenerationRecord, SearchState, reached_end, stop_reason
 from evobt.rng import RandomStream, mix64
 
 GP_STREAM_SALT = 0x6E0_6E0
@@ -77,6 +77,9 @@ class Evolution:
     def finished(self, state: SearchState) -> bool:
         return reached_end(self.config, state)
 
+    def stop_reason(self, state: SearchState) -> str:
+        return stop_reason(self.config, state)
+
     def step(self, state: SearchState, clock: Clock) -> None:
         """Advance ``state`` by one generation."""
         config = self.config
@@ -89,7 +92,7 @@ class Evolution:
             cache.resolve()
             members.fitness = cache.fitness_of(population)
         fitness = members.fitness
-        scored = cache.counts if self.refuses_scored else None
+        scored = cache.scored if self.refuses_scored else None
         crossover_children, mutation_children = self.variation.offspring(population, fitness, rng, scored)
         offspring = crossover_children + mutation_children
         cache.request_all(offspring, rng)
@@ -122,7 +125,12 @@ class Evolution:
             )
         )
 
-    def conclude(self, state: SearchState, report: Callable[[str], None] | None = None) -> Conclusion:
+    def conclude(
+        self,
+        state: SearchState,
+        report: Callable[[str], None] | None = None,
+        out_of_time: Callable[[], bool] = lambda: False,
+    ) -> Conclusion:
         """The best of the last population, with its running mean (the paper's report)."""
         return Conclusion(state.best_tree, state.best_fitness, state.cache.evaluations(state.best_tree))
 
