@@ -273,3 +273,13 @@ def test_the_paper_task_repairs_alike_on_the_compiled_evaluator_and_on_its_own_e
     registered = make_plan(task, faults="stoch3", repair=True, seed=2)
     monkeypatch.setattr(repair, "_scorers", [])
     assert make_plan(task, faults="stoch3", repair=True, seed=2) == registered
+
+
+def test_a_task_with_expensive_episodes_is_repaired_on_its_planning_task() -> None:
+    """MuJoCo plans on the state machine, and repairs on its episodes too: the same plan,
+    at the state machine's speed."""
+    pytest.importorskip("mujoco")
+    task = load_task("mujoco")
+    assert isinstance(task.planning_task, PickPlaceTask)
+    plan = make_plan(task, faults="stoch3", repair=True, seed=1)
+    assert plan.tree == make_plan(PickPlaceTask(1), faults="stoch3", repair=True, seed=1).tree

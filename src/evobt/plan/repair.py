@@ -4,10 +4,12 @@ The tidy plan (:mod:`evobt.plan.planner`) knows one episode of a level where not
 fails. Repair, in the manner of Colledanchise, Almeida and Ögren (ICRA 2019), who expand
 a tree where it is stuck while it acts, plays the plan in sampled episodes of the run's
 own level, from a seed of the run's own (so the plan is reproducible, and none of the
-episodes is one learning scores). Where an episode ends short of the goal, the leaf
-whose failure stopped the tree on its last tick says what is missing, and each way of
-bringing it about is a candidate tree (:mod:`evobt.plan.candidates`). A leaf that had what
-it needs failed by a fault, which no rule undoes.
+episodes is one learning scores); a task whose episodes are expensive may name a
+``planning_task`` to play them on instead (MuJoCo names the state machine). Where an
+episode ends short of the goal, the leaf whose failure stopped the tree on its last tick
+says what is missing, and each way of bringing it about is a candidate tree
+(:mod:`evobt.plan.candidates`). A leaf that had what it needs failed by a fault, which no
+rule undoes.
 
 Each candidate plays the episode that failed and the next failing ones; the best there
 (then the smallest) play every sampled episode, and the first that completes more of them
@@ -134,7 +136,7 @@ class _Repairer:
         self.task, self.model = planner.task, planner.model
         self.streams = [stream_state(repair_seed(seed), k) for k in range(episodes)]
         self.held_out = list(range(episodes, episodes + HELD_OUT))
-        self.batch = _episode_scorer(self.task, level, repair_seed(seed))
+        self.batch = _episode_scorer(getattr(self.task, "planning_task", self.task), level, repair_seed(seed))
         self.candidates = Candidates(planner)
         self.pool_leaves = set(planner.task.pools[planner.pool].leaves)
         self.played = 0

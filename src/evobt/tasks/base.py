@@ -10,8 +10,10 @@ A task gives
 
 Optional attributes: ``noise_free(level) -> bool`` says which levels never fail (by
 default only a level named ``deterministic``; learning re-scores trees at the others),
-``pool_for(level) -> str`` picks a pool per level, and ``fitness_threshold`` is the
-fitness a run must reach to count as learnt in experiment reports.
+``pool_for(level) -> str`` picks a pool per level, ``fitness_threshold`` is the
+fitness a run must reach to count as learnt in experiment reports, and ``planning_task``
+is a task of the same vocabulary whose episodes the planner plays instead, where the
+task's own are expensive (MuJoCo plans on the state machine).
 
 Most tasks are a simulator plus leaves plus a fitness: subclass :class:`SimulatorTask`
 and write ``reset``, ``make_behavior`` and ``outcome``; it runs the tree with evobt's

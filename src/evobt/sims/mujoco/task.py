@@ -82,6 +82,11 @@ class MujocoTask:
 
     # ----- what the planner watches: the state machine, whose preconditions and effects are the same -----
 
+    @property
+    def planning_task(self) -> PickPlaceTask:
+        """The state machine, whose episodes the planner plays to repair its plan."""
+        return self._planner
+
     def reset(self, faults: FaultLevel, stream: RandomStream) -> PickPlaceWorld:
         return self._planner.reset(faults, stream)
 
