@@ -12,6 +12,7 @@ from __future__ import annotations
 import importlib
 
 from evobt.gp.compiled import register_loader
+from evobt.plan.scoring import register_scorer
 from evobt.version import __version__
 
 _MODULES = {
@@ -31,6 +32,17 @@ def _load_compiled_loops() -> None:
 # never imports it. This runs before any other evobt module: the GP imports them through
 # this loader the first time it asks for them (not built: ImportError, the Python loops).
 register_loader(_load_compiled_loops)
+
+
+def _task_scorer(task: object, faults: str, seed: int) -> object:
+    from evobt.evaluate.scoring import make_task_scorer
+
+    return make_task_scorer(task, faults, seed)  # type: ignore[arg-type]
+
+
+# The planner repairs its plans on sampled episodes. It sits below the evaluators, which score
+# the paper's task compiled, so they are handed to it here (imported when it first plays).
+register_scorer(_task_scorer)  # type: ignore[arg-type]
 
 # evobt.evaluate is a sub-package and, here, a function. Importing a sub-package binds it as
 # an attribute of this package, once: import it now (cheap, its names load on first use),

@@ -94,7 +94,7 @@ def add_task_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--task",
         default="pickplace",
-        help="pickplace (default), bricks, bricks-clutter, mujoco, or package.module:NAME",
+        help="pickplace (default), bricks, bricks-clutter, microwave, mujoco, or package.module:NAME",
     )
     parser.add_argument("--scenario", type=int, choices=(1, 2, 3), help="pickplace and mujoco scenario (default 1)")
     parser.add_argument(
