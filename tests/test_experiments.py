@@ -151,8 +151,16 @@ def test_an_experiment_runs_the_paper_gp_unless_given_a_preset(one_job: Path, tm
 def test_the_search_experiment_compares_both_searches_on_the_same_seeds_and_episodes(tmp_path: Path) -> None:
     import csv
 
+    import dataclasses
+
     folder = tmp_path / "search"
-    result = run_experiment(experiment("search"), folder, jobs=2, runs=1, generations=15, final_episodes=50, quiet=True)
+    search = experiment("search")
+    assert search.comparison is not None
+    lean = tuple(dataclasses.replace(method, overrides={**method.overrides, "tidy_episodes": 200})
+                 if method.name == "default" else method for method in search.comparison.methods)
+    comparison = dataclasses.replace(search.comparison, methods=lean)
+    search = dataclasses.replace(search, conditions=comparison.conditions(), comparison=comparison)
+    result = run_experiment(search, folder, jobs=2, runs=1, generations=15, final_episodes=50, quiet=True)
     assert not result.failures
     with open(folder / "search.csv", newline="") as handle:
         rows = list(csv.DictReader(handle))

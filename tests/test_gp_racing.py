@@ -26,7 +26,8 @@ from evobt.rng import RandomStream
 
 FIG1_TEXT = "f( task_done? s( localise up f( have_block? s( tuck move_pick0 ) ) down pick move_place place ) )"
 FIG1: Tree = tuple(FIG1_TEXT.split())
-QUICK = {"generations": 60, "islands": 2, "select_episodes": 200, "confirm_episodes": 300, "final_episodes": 300}
+QUICK = {"generations": 60, "islands": 2, "select_episodes": 200, "confirm_episodes": 300, "final_episodes": 300,
+         "tidy_episodes": 300}
 
 
 def search_for(values: dict[str, object]) -> RacingSearch:

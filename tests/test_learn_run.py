@@ -28,7 +28,7 @@ SEARCHES = {
     },
     "default": {
         "preset": "default", "faults": "stoch3", "generations": 60, "seed": 3, "final_episodes": 50,
-        "stop_min_generations": 8,
+        "stop_min_generations": 8, "tidy_episodes": 300,
         "islands": 2, "restart_after": 30, "select_episodes": 100, "confirm_episodes": 100, "polish_screen": 20,
         "polish_check": 200,
     },

@@ -267,11 +267,11 @@ def test_a_simulator_that_fails_while_repairing_is_one_error() -> None:
 def test_the_paper_task_repairs_alike_on_the_compiled_evaluator_and_on_its_own_episodes(monkeypatch) -> None:
     """Sampled episodes are played by the evaluator registry (compiled for the paper's
     task); the task's own ``score_episode`` gives the same outcomes, so the same plan."""
-    import evobt.plan.repair as repair
+    import evobt.plan.scoring as scoring
 
     task = PickPlaceTask(1)
     registered = make_plan(task, faults="stoch3", repair=True, seed=2)
-    monkeypatch.setattr(repair, "_scorers", [])
+    monkeypatch.setattr(scoring, "_scorers", [])
     assert make_plan(task, faults="stoch3", repair=True, seed=2) == registered
 
 

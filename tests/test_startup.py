@@ -47,12 +47,12 @@ def _evobt_modules_after(code: str) -> list[str]:
 def test_version_and_help_import_no_command(flag: str) -> None:
     code = f"from evobt.cli import main\ntry:\n    main([{flag!r}])\nexcept SystemExit:\n    pass"
     assert _evobt_modules_after(code) == ["evobt", "evobt.cli", "evobt.errors", "evobt.evaluate", "evobt.gp",
-                                          "evobt.gp.compiled", "evobt.version"]
+                                          "evobt.gp.compiled", "evobt.plan", "evobt.plan.scoring", "evobt.version"]
 
 
 def test_import_evobt_is_light_and_its_api_loads_on_use() -> None:
     assert _evobt_modules_after("import evobt") == ["evobt", "evobt.evaluate", "evobt.gp", "evobt.gp.compiled",
-                                                    "evobt.version"]
+                                                    "evobt.plan", "evobt.plan.scoring", "evobt.version"]
     probe = (
         "import evobt\n"
         "import evobt.learn.session\n"  # imports the evobt.evaluate sub-package's modules

@@ -28,7 +28,7 @@ from support import comparable
 
 SMALL = {
     "task": "bricks", "faults": "noisy", "generations": 15, "seed": 5, "islands": 2, "select_episodes": 200,
-    "confirm_episodes": 200, "final_episodes": 100, "polish_screen": 50, "polish_check": 400,
+    "confirm_episodes": 200, "final_episodes": 100, "polish_screen": 50, "polish_check": 400, "tidy_episodes": 300,
 }
 """A short default-search run of a Python task: every batch big enough to send, polishing included."""
 
@@ -206,3 +206,21 @@ def test_a_task_that_fails_in_a_worker_is_one_line(tmp_path: Path) -> None:
         scorer.workers.close()
     finally:
         sys.path.remove(str(tmp_path))
+
+
+def test_workers_that_cannot_start_when_a_batch_calls_for_them_leave_the_batch_at_home() -> None:
+    """Workers of the compiled evaluator start only for a large batch, mid-run: if they cannot
+    (here, a task no worker can load), the run's own process scores it and meta.json says why."""
+    from evobt.evaluate.jobs import ScoringJob
+    from evobt.evaluate.scoring import make_task_scorer
+    from evobt.evaluate.workers import Workers
+    from evobt.tasks.pickplace.task import PickPlaceTask
+
+    task = PickPlaceTask(1)
+    local = make_task_scorer(task, "stoch3", 3)
+    job = ScoringJob("no_such_module:Task", None, "auto")
+    scorer = WorkerScorer(local, ("stoch3", 3), Workers(job, 2), seconds_per_episode=1.0)
+    trees = [("localise",)] * 40
+    assert scorer(trees, list(range(40))) == tuple(map(list, local(trees, list(range(40)))))
+    assert "cannot be loaded in a worker process" in scorer.report()["unusable"]
+    assert scorer.home_batches == 1 and scorer.sent_batches == 0

@@ -101,6 +101,8 @@ class WorkerScorer:
     """The estimate that decides where a batch runs (0: unknown yet, score at home)."""
     sent_batches: int = 0
     home_batches: int = 0
+    unusable: str = ""
+    """Why workers that were to start when a batch called for them could not (then all stays at home)."""
     _samples: list[float] = field(default_factory=list)
 
     @property
@@ -115,12 +117,19 @@ class WorkerScorer:
             or count < 2 * MIN_PIECE
             or at_home < MIN_PARALLEL_SECONDS
             or (at_home < START_WORTH_SECONDS[self.workers.executor] and not self.workers.started)
+            or self.unusable
         ):
             started = time.perf_counter()
             fitness, completed = self.local(genomes, episodes)
             self._learn((time.perf_counter() - started) / max(count, 1))
             self.home_batches += 1
             return list(fitness), list(completed)
+        if not self.workers.started:
+            try:
+                self.pool.start()
+            except EvobtError as exc:  # this process can score it all: go on here, and say so in meta.json
+                self.unusable = str(exc)
+                return self(genomes, episodes)
         return self.send(genomes, episodes)
 
     def send(self, genomes: Sequence[Tree], episodes: Sequence[int]) -> tuple[list[float], list[bool]]:
@@ -149,7 +158,10 @@ class WorkerScorer:
 
     def report(self) -> dict[str, Any]:
         """Where the run's batches went, for ``meta.json``."""
-        return {**self.workers.report(), "batches_sent": self.sent_batches, "batches_at_home": self.home_batches}
+        report = {**self.workers.report(), "batches_sent": self.sent_batches, "batches_at_home": self.home_batches}
+        if self.unusable:
+            report["unusable"] = self.unusable
+        return report
 
     def for_stream(self, stream: Stream, local: BatchScorer) -> WorkerScorer:
         """The same workers for other episodes (a run's fresh ones, another fault level)."""

@@ -16,9 +16,12 @@ final selection's runners-up), are played there too:
 
 When none of the ``confirm_in_candidates`` holds, a short local search repairs the
 best one: every tree one polishing edit away (:func:`evobt.gp.racing.neighbours.neighbours`)
-is screened in the state machine, and the :data:`REPAIR_TRIES` best there are tried in
-the detailed simulator, best first; the first that holds is reported. If none does, the
-best candidate is reported and the record says it does not hold.
+is screened in the state machine; the best :data:`REPAIR_TRIES` removals there and the
+best as many other edits are tried in the detailed simulator, best in the state machine
+first, and the first that holds is reported. Removals get places of their own because
+what the state machine does not see is most often a step too many (a second turn of the
+base), whose removal the state machine rates a little worse. If none holds, the best
+candidate is reported and the record says it does not hold.
 
 Every candidate meets the same episodes in each simulator (common random numbers), drawn
 from seeds of their own, so the confirmation repeats exactly.
@@ -40,6 +43,7 @@ from evobt.genome.tokens import Tree
 from evobt.gp.cache import BatchScorer
 from evobt.gp.config import LearnConfig
 from evobt.gp.racing.neighbours import neighbours
+from evobt.gp.racing.simplify import removals
 from evobt.gp.structure import StructureChecker
 from evobt.rng import mix64
 from evobt.stats import wilson_interval
@@ -50,8 +54,9 @@ MACHINE_EPISODES = 1000
 """State-machine episodes per candidate and level: the success rate a candidate must keep."""
 REPAIR_SCREEN = 200
 """State-machine episodes on which a repair's neighbours are ranked."""
-REPAIR_TRIES = 8
-"""Neighbours of the best candidate tried in the detailed simulator when no candidate holds."""
+REPAIR_TRIES = 4
+"""Removals, and as many other edits, of the best candidate tried in the detailed simulator
+when no candidate holds."""
 CONFIRM_SALT = 0xC0_5E_ED_11
 REPAIR_SALT = 0x2E_9A_12_00
 
@@ -181,8 +186,10 @@ class Confirmer:
         return checked
 
     def repair_options(self, tree: Tree, checker: StructureChecker, leaves: tuple[str, ...]) -> list[Tree]:
-        """The neighbours of ``tree`` best in the state machine at the run's level, best first."""
+        """The removals and the other neighbours of ``tree`` best in the state machine at the
+        run's level, :data:`REPAIR_TRIES` of each, best first."""
         options = [option for option in neighbours(tree, leaves) if checker.is_valid(option)]
+        shorter = set(removals(tree))
         seed = mix64(self.config.seed ^ REPAIR_SALT) >> 1
         score = self._machine_scorer(self.config.faults, seed)
         fitness, _ = score([option for option in options for _ in range(REPAIR_SCREEN)],
@@ -191,7 +198,9 @@ class Confirmer:
         means = [math.fsum(fitness[k : k + REPAIR_SCREEN]) / REPAIR_SCREEN
                  for k in range(0, len(fitness), REPAIR_SCREEN)]
         ranked = sorted(range(len(options)), key=lambda index: -means[index])
-        return [options[index] for index in ranked[:REPAIR_TRIES]]
+        removed = [index for index in ranked if options[index] in shorter][:REPAIR_TRIES]
+        edited = [index for index in ranked if options[index] not in shorter][:REPAIR_TRIES]
+        return [options[index] for index in sorted(removed + edited, key=lambda index: -means[index])]
 
     def close(self) -> None:
         self.workers.close()

@@ -11,10 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from evobt.genome.tokens import Tree
-from evobt.rng import RandomStream
-
-BatchScorer = Callable[[Sequence[Tree], Sequence[int]], tuple[Sequence[float], Sequence[bool]]]
+BatchScorer = Callable[[Sequence[tuple[str, ...]], Sequence[int]], tuple[Sequence[float], Sequence[bool]]]
 """Scores (tree, episode) pairs, episode ``k`` drawing from the stream of ``(seed, k)``."""
 
 _scorers: list[Callable[[Any, str, int], BatchScorer]] = []
@@ -30,8 +27,9 @@ def episode_scorer(task: Any, faults: str, seed: int) -> BatchScorer:
     """The registered scorer for ``task`` at ``faults``, else one over its ``score_episode``."""
     if _scorers:
         return _scorers[0](task, faults, seed)
+    from evobt.rng import RandomStream
 
-    def score(trees: Sequence[Tree], episodes: Sequence[int]) -> tuple[list[float], list[bool]]:
+    def score(trees: Sequence[tuple[str, ...]], episodes: Sequence[int]) -> tuple[list[float], list[bool]]:
         outcomes = [task.score_episode(tree, faults, RandomStream.for_episode(seed, k))
                     for tree, k in zip(trees, episodes, strict=True)]
         return [float(outcome.fitness) for outcome in outcomes], [bool(outcome.completed) for outcome in outcomes]
