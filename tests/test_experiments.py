@@ -150,7 +150,6 @@ def test_an_experiment_runs_the_paper_gp_unless_given_a_preset(one_job: Path, tm
 
 def test_the_search_experiment_compares_both_searches_on_the_same_seeds_and_episodes(tmp_path: Path) -> None:
     import csv
-
     import dataclasses
 
     folder = tmp_path / "search"

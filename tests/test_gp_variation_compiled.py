@@ -290,7 +290,7 @@ def test_a_build_from_other_source_is_not_used(monkeypatch: pytest.MonkeyPatch) 
 def test_a_learning_run_is_the_same_with_either_variation(
     faults: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    config = make_config({"faults": faults, "generations": 200, "seed": 6, "final_episodes": 20})
+    config = make_config({"faults": faults, "generations": 200, "seed": 6, "final_episodes": 20, "tidy_episodes": 300})
     monkeypatch.setenv(VARIATION_ENV, "python")
     learn(config, tmp_path / "python", quiet=True)
     monkeypatch.delenv(VARIATION_ENV)

@@ -27,8 +27,8 @@ SEARCHES = {
         "restart_after": 30, "select_episodes": 100, "confirm_episodes": 100,
     },
     "default": {
-        "preset": "default", "faults": "stoch3", "generations": 60, "seed": 3, "final_episodes": 50,
-        "stop_min_generations": 8, "tidy_episodes": 300,
+        "preset": "default", "faults": "stoch3", "generations": 40, "seed": 3, "final_episodes": 50,
+        "race_max": 100, "stop_min_generations": 12, "tidy_episodes": 300,
         "islands": 2, "restart_after": 30, "select_episodes": 100, "confirm_episodes": 100, "polish_screen": 20,
         "polish_check": 200,
     },
@@ -259,8 +259,8 @@ def test_a_damaged_newest_block_of_the_genome_file_falls_back_to_the_previous_ch
 ) -> None:
     folder = tmp_path / "run"
     generations = len(log_without_wall(reference_run)) - 1  # the default search may stop before its last
-    every = generations // 4
-    stopped_run(small, folder, generations - 10, every=every)
+    every = generations // 5
+    stopped_run(small, folder, 3 * every + 1, every=every)
     genomes = folder / "checkpoint" / "genomes.bin"
     data = bytearray(genomes.read_bytes())
     data[-1] ^= 0x01  # the block of the newest checkpoint (generation 3 * every)
@@ -350,7 +350,8 @@ def test_resuming_a_finished_run_changes_nothing(reference_run: Path) -> None:
 
 def test_a_time_limit_stops_evolving_and_is_recorded(tmp_path: Path) -> None:
     folder = tmp_path / "limited"
-    result = evobt("learn", "--faults", "stoch3", "--generations", "1000000", "--episode-budget", "1000000000",
+    result = evobt("learn", "--preset", "racing", "--faults", "stoch3", "--generations", "1000000",
+                   "--episode-budget", "1000000000",
                    "--time-limit", "1.5s", "--out", str(folder), "--quiet", "--workers", "1")
     assert result.returncode == 0, result.stderr
     meta = json.loads((folder / "meta.json").read_text())

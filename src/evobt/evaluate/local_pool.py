@@ -24,6 +24,7 @@ import pickle
 import signal
 import sys
 from collections import deque
+from collections.abc import Iterator
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
@@ -46,6 +47,23 @@ def end_with_parent(parent: int) -> None:
         ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
     if os.getppid() != parent:  # it ended before the line above
         os._exit(1)
+
+
+@contextlib.contextmanager
+def _main_file_that_exists() -> Iterator[None]:
+    """A spawned process runs the parent's main file again; a program read from standard
+    input (``python -``) has none, so its placeholder name is hidden while a worker starts
+    (a worker needs nothing of it: the task reaches it pickled or by its module's name)."""
+    main = sys.modules.get("__main__")
+    name = getattr(main, "__file__", None)
+    if main is None or name is None or os.path.exists(name):
+        yield
+        return
+    del main.__file__
+    try:
+        yield
+    finally:
+        main.__file__ = name
 
 
 def _one_line(exc: BaseException) -> str:
@@ -132,7 +150,8 @@ class LocalPool:
         process = self._context.Process(
             target=serve, args=(theirs, self._job_bytes, os.getpid()), daemon=True, name="evobt-worker"
         )
-        process.start()
+        with _main_file_that_exists():
+            process.start()
         theirs.close()
         return _Worker(process, ours)
 
