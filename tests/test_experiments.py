@@ -179,8 +179,9 @@ def test_the_search_experiment_compares_both_searches_on_the_same_seeds_and_epis
 
 def test_the_planning_experiment_compares_gp_with_and_without_the_plan_where_the_planner_applies() -> None:
     names = [condition.name for condition in experiment("planning").conditions]
-    targets = ("s1-stoch3", "s3-deterministic", "s3-stoch3", "bricks-clutter-noisy")
-    assert names == [f"{method}-{target}" for target in targets for method in ("racing", "plan-racing")]
+    targets = ("s1-stoch3", "s3-deterministic", "s3-stoch3", "bricks-clutter-noisy", "bricks-clutter-hard",
+               "microwave-noisy")
+    assert names == [f"{method}-{target}" for target in targets for method in ("racing", "default")]
 
 
 def test_a_planning_comparison_sets_the_planner_alone_beside_gp_with_and_without_its_tree(tmp_path: Path) -> None:
@@ -192,7 +193,7 @@ def test_a_planning_comparison_sets_the_planner_alone_beside_gp_with_and_without
     from evobt.plan import make_plan
     from evobt.tasks.pickplace.task import PickPlaceTask
 
-    cheap = {"select_candidates": 4, "select_episodes": 50, "confirm_episodes": 50}
+    cheap = {"select_candidates": 4, "select_episodes": 50, "confirm_episodes": 50, "tidy_episodes": 200}
     s1 = next(target for target in PLANNING.targets if target.name == "s1-stoch3")
     bricks = next(target for target in PLANNING.targets if target.name.startswith("bricks"))
     targets = (Target(s1.name, s1.label, {**s1.settings, **cheap}, s1.expert),
@@ -202,15 +203,15 @@ def test_a_planning_comparison_sets_the_planner_alone_beside_gp_with_and_without
     folder = tmp_path / "planning"
     result = run_experiment(small, folder, jobs=2, runs=1, generations=10, final_episodes=50, quiet=True)
     assert not result.failures
-    planned = make_plan(PickPlaceTask(1), faults="stoch3").text
-    started = tomllib.loads((folder / "plan-racing-s1-stoch3" / "run-1" / "config.toml").read_text())
+    planned = make_plan(PickPlaceTask(1), faults="stoch3", alternatives=True, repair=True, seed=1).text
+    started = tomllib.loads((folder / "default-s1-stoch3" / "run-1" / "config.toml").read_text())
     alone = tomllib.loads((folder / "racing-s1-stoch3" / "run-1" / "config.toml").read_text())
-    assert started["initial_trees"] == [planned] and started["start_from_plan"] and started["preset"] == "racing"
+    assert started["initial_trees"] == [planned] and started["plan_repair"] and started["preset"] == "default"
     assert "initial_trees" not in alone
     with open(folder / "planning.csv", newline="") as handle:
         rows = list(csv.DictReader(handle))
     methods = {(row["target"], row["method"]) for row in rows}
-    assert methods == {(target.name, method) for target in targets for method in ("racing", "plan-racing", "planner")}
+    assert methods == {(target.name, method) for target in targets for method in ("racing", "default", "planner")}
     planner = next(row for row in rows if row["method"] == "planner" and row["target"] == "s1-stoch3")
     assert planner["tree"] == planned and 0.5 < float(planner["success"]) <= 1.0
     summary = (folder / "summary.md").read_text()

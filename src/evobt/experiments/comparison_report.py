@@ -7,7 +7,8 @@ a run took to first match the expert. The figures follow the best tree of each r
 through its ``history.tsv``: each tree is re-scored on :data:`CURVE_EPISODES` fresh
 episodes, and the median over runs of its success rate is drawn against episodes and
 against wall time. A comparison that ``plans`` also scores the planner's tree alone on
-each run's episodes (its time is the planner's, its episodes those it simulated).
+each run's episodes (the plan the ``plans_from`` method starts from; its time is the
+planner's, its episodes those it simulated, repair included).
 """
 
 from __future__ import annotations
@@ -159,10 +160,11 @@ def load_search_run(
         from evobt.plan import make_plan
 
         started = time.perf_counter()
-        planned = make_plan(task, faults=config.faults, pool=config.pool)
+        planned = make_plan(task, faults=config.faults, pool=config.pool, alternatives=config.plan_alternatives,
+                            repair=config.plan_repair, seed=config.seed)
         wall_s = time.perf_counter() - started
         success, fitness = fresh(planned.tree)
-        episodes = planned.expansions + 2
+        episodes = planned.expansions + 2 + (planned.repair.played if planned.repair is not None else 0)
         runs.append(SearchRun(target.name, PLANNER, config.seed, success, fitness, expert_success, expert_fitness,
                               wall_s, episodes, [(episodes, wall_s, success)], planned.text))
     return runs
@@ -367,7 +369,7 @@ def write_comparison_report(experiment: Experiment, folder: Path, runs_asked: in
         f"{method.name}-{target.name}": (target, method.name)
         for target in comparison.targets for method in comparison.methods
     }
-    planner_from = comparison.methods[0].name
+    planner_from = comparison.plans_from or comparison.methods[0].name
     by_key: dict[tuple[str, str], list[SearchRun]] = {}
     player = DetailedPlayer(comparison.detailed, comparison.detailed_episodes) if comparison.detailed else None
     try:

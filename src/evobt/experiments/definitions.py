@@ -16,6 +16,7 @@ from evobt.errors import EvobtError
 from evobt.rng import MAX_SEED
 from evobt.tasks.base import Task
 from evobt.tasks.bricks.clutter import SOLVED_TREE as CLUTTER_SOLVED
+from evobt.tasks.microwave import SOLVED_TREE as MICROWAVE_SOLVED
 from evobt.tasks.pickplace.pools import pool
 
 
@@ -54,6 +55,9 @@ class Comparison:
     methods: tuple[Method, ...]
     plans: bool = False
     """The report also scores the planner's tree alone, on each run's fresh episodes."""
+    plans_from: str = ""
+    """The method whose runs' plan is scored alone (its configuration says how it plans);
+    empty: the first method."""
     detailed: str = ""
     """A detailed simulator (a task name, such as ``mujoco``) the report also plays every best tree in."""
     detailed_episodes: int = 20
@@ -142,9 +146,13 @@ PLANNING_TARGETS: tuple[Target, ...] = (
     *(target for target in TARGETS if target.name in ("s1-stoch3", "s3-deterministic", "s3-stoch3")),
     Target("bricks-clutter-noisy", "bricks-clutter, noisy",
            {"task": "bricks-clutter", "faults": "noisy", "episode_budget": BRICKS_CLUTTER_BUDGET}, CLUTTER_SOLVED),
+    Target("bricks-clutter-hard", "bricks-clutter, hard",
+           {"task": "bricks-clutter", "faults": "hard", "episode_budget": BRICKS_CLUTTER_BUDGET}, CLUTTER_SOLVED),
+    Target("microwave-noisy", "microwave, noisy",
+           {"task": "microwave", "faults": "noisy", "episode_budget": BRICKS_CLUTTER_BUDGET}, MICROWAVE_SOLVED),
 )
-"""Where the planner applies: the paper's scenarios 1 and 3 (scenario 2 has no condition for
-where the cube is, so a plan covers one of its three layouts), and the cluttered bricks."""
+"""Where the planner applies: the paper's scenarios 1 and 3, the cluttered bricks, and the
+microwave, whose starts are often not the tidy one."""
 TRANSFER_TARGETS: tuple[Target, ...] = tuple(
     target for target in TARGETS
     if target.name in ("s1-deterministic", "s1-stoch3", "s2-stoch3", "s3-deterministic", "s3-stoch3")
@@ -159,8 +167,9 @@ TRANSFER = Comparison(
 PLANNING = Comparison(
     PLANNING_TARGETS,
     (Method("racing", "GP alone", {"preset": "racing"}),
-     Method("plan-racing", "planner + GP", _PLAN)),
+     Method("default", "planner + GP (the default search)", {"preset": "default"})),
     plans=True,
+    plans_from="default",
 )
 
 
