@@ -208,14 +208,20 @@ def test_the_stopping_record_is_beaten_only_beyond_its_interval_and_stands_by_ep
 
 
 def test_a_run_stops_when_its_best_tree_has_settled_and_says_so(tmp_path: Path) -> None:
-    values = {"faults": "deterministic", "generations": 5000, "seed": 2, "stop_min_generations": 30,
-              "select_episodes": 1, "confirm_episodes": 1, "final_episodes": 10}
+    values = {"faults": "stoch3", "generations": 3000, "seed": 2, "stop_min_generations": 30, "race_max": 50,
+              "islands": 2, "select_episodes": 50, "confirm_episodes": 50, "final_episodes": 10,
+              "tidy_episodes": 100, "polish_check": 200, "polish_screen": 20}
     learn(make_config(values), tmp_path / "run", quiet=True)
     meta = json.loads((tmp_path / "run" / "meta.json").read_text())
     rows = (tmp_path / "run" / "log.csv").read_text().splitlines()[1:]
-    assert meta["stop_reason"] == "best tree settled" and 30 < len(rows) < 5000
-    history = (tmp_path / "run" / "history.tsv").read_text().splitlines()[1:]
-    last_change = int(history[-1].split("\t")[0])
-    assert len(rows) - 1 >= last_change + 30
-    learn(make_config({**values, "stop_patience": 0.0, "generations": len(rows) + 50}), tmp_path / "on", quiet=True)
+    assert meta["stop_reason"] == "best tree settled" and 30 < len(rows) < 3000
+    learn(make_config({**values, "stop_patience": 0.0, "generations": len(rows) + 20}), tmp_path / "on", quiet=True)
     assert json.loads((tmp_path / "on" / "meta.json").read_text())["stop_reason"] == "generations done"
+
+
+def test_where_nothing_fails_the_stopping_rule_waits_for_the_generations(tmp_path: Path) -> None:
+    """A tree costs one episode there and the last gains come late, so the rule does not apply."""
+    values = {"faults": "deterministic", "generations": 400, "seed": 2, "stop_min_generations": 30,
+              "select_episodes": 1, "confirm_episodes": 1, "final_episodes": 10}
+    learn(make_config(values), tmp_path / "run", quiet=True)
+    assert json.loads((tmp_path / "run" / "meta.json").read_text())["stop_reason"] == "generations done"

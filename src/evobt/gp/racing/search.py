@@ -160,6 +160,9 @@ class RacingSearch:
         return stop_reason(self.config, state)
 
     def _stalled(self, state: SearchState) -> bool:
+        """The stopping rule (:mod:`evobt.gp.racing.stopping`), where actions can fail."""
+        if not self.step_count:
+            return False
         world: Archipelago = state.extra
         config = self.config
         return world.record.stalled(
