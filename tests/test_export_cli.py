@@ -143,3 +143,19 @@ def test_a_run_folder_gives_its_reported_tree(tmp_path: Path) -> None:
     assert (tmp_path / "tree.xml").read_text() == (tmp_path / "same.xml").read_text()
     code, err = run_cli("show", str(tmp_path))
     assert code == 2 and "without a readable best.json" in err
+
+
+def test_evaluate_trace_and_transfer_take_a_run_folder_for_its_tree(tmp_path: Path) -> None:
+    from evobt.gp.config import make_config
+    from evobt.learn import learn
+
+    run = tmp_path / "run"
+    learn(make_config({"preset": "paper", "faults": "deterministic", "generations": 3, "final_episodes": 1}), run,
+          quiet=True)
+    text = json.loads((run / "best.json").read_text())["text"]
+    for command in (["evaluate", "--episodes", "2", "--json"], ["trace", "--episode", "0"]):
+        from_folder = subprocess.run([sys.executable, "-m", "evobt", *command, str(run)], capture_output=True,
+                                     text=True, check=True).stdout
+        from_text = subprocess.run([sys.executable, "-m", "evobt", *command, text], capture_output=True, text=True,
+                                   check=True).stdout
+        assert from_folder == from_text and from_folder

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from evobt.cli.options import add_seed_option, add_task_options, task_from_options, whole_number
+from evobt.cli.run_tree import tree_text
 from evobt.cli.tree_file import read_tree_lines
 from evobt.errors import EvobtError, TreeError
 from evobt.evaluate import evaluate_many, get_evaluator
@@ -21,7 +22,7 @@ from evobt.tasks.pickplace.task import PickPlaceTask
 
 def register(commands: argparse._SubParsersAction) -> None:
     parser = commands.add_parser("evaluate", help="score trees", description=__doc__)
-    parser.add_argument("tree", nargs="?", help="a tree, in text or JSON form")
+    parser.add_argument("tree", nargs="?", help="a tree, in text or JSON form, or a run folder (its best tree)")
     parser.add_argument("--input", type=Path, help="a file with one tree per line")
     add_task_options(parser)
     parser.add_argument("--episodes", type=whole_number(1, 10_000_000), default=20, help="episodes (default 20)")
@@ -73,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
         raise EvobtError("--pool goes with --check")
     pickplace = args.task == "pickplace"
     task = task_from_options(args)
-    sources = read_tree_lines(args.input) if args.input else [("", args.tree)]
+    sources = read_tree_lines(args.input) if args.input else [("", tree_text(args.tree))]
     trees = _parse(sources, args, task)
     results = evaluate_many(
         trees,

@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 from evobt.cli.options import add_seed_option, add_task_options, task_from_options, whole_number
+from evobt.cli.run_tree import tree_text
 from evobt.errors import EvobtError
 from evobt.evaluate.trace import trace_episode
 from evobt.export.trace_picture import trace_png, trace_svg
@@ -29,7 +30,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser = commands.add_parser(
         "trace", help="play one episode tick by tick and show why it ends", description=__doc__
     )
-    parser.add_argument("tree", help="a tree, in text or JSON form")
+    parser.add_argument("tree", help="a tree, in text or JSON form, or a run folder (its best tree)")
     add_task_options(parser)
     parser.add_argument("--episode", type=whole_number(0, MAX_SEED), required=True, metavar="K",
                         help="which episode of the scoring to play (0 is the first)")
@@ -69,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
         raise EvobtError("--sim mujoco plays the pickplace task only")
     outputs = _outputs(args)
     task = task_from_options(args)
-    tree = read_tree(args.tree, task.vocabulary)
+    tree = read_tree(tree_text(args.tree), task.vocabulary)
     faults = args.faults or ("deterministic" if args.task == "pickplace" else task.default_faults)
     if args.sim == "mujoco":
         from evobt.sims.mujoco_trace import trace_mujoco

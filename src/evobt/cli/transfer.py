@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from evobt.cli.options import add_seed_option, whole_number
+from evobt.cli.run_tree import tree_text
 from evobt.errors import EvobtError
 from evobt.genome import read_tree
 from evobt.tasks.pickplace.behaviors import VOCABULARY
@@ -20,7 +21,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser = commands.add_parser(
         "transfer", help="run a tree in the MuJoCo simulator and compare with the state machine", description=__doc__
     )
-    parser.add_argument("tree", help="a tree, in text or JSON form")
+    parser.add_argument("tree", help="a tree, in text or JSON form, or a run folder (its best tree)")
     parser.add_argument("--scenario", type=int, choices=(1, 2, 3), default=1, help="task scenario (default 1)")
     parser.add_argument(
         "--faults", choices=tuple(FAULT_LEVELS), default="deterministic", help="fault level (default deterministic)"
@@ -60,7 +61,7 @@ def _print_table(report: dict, args: argparse.Namespace, tree: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    tree = read_tree(args.tree, VOCABULARY)
+    tree = read_tree(tree_text(args.tree), VOCABULARY)
     if args.render is not None and not args.render.parent.resolve().is_dir():
         raise EvobtError(f"cannot write {args.render}: no such directory")
     from evobt.sims.mujoco.lib import load_mujoco

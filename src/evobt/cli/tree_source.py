@@ -8,10 +8,10 @@ line), in JSON form, or as BehaviorTree.CPP XML (recognised by its leading ``<``
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
+from evobt.cli.run_tree import tree_text
 from evobt.errors import EvobtError
 from evobt.export.btcpp_import import MAX_XML_BYTES, from_btcpp_xml
 from evobt.genome.forms import read_tree
@@ -55,21 +55,9 @@ def parse_tree_file(name: str, data: bytes) -> Tree:
         raise EvobtError(f"{name}: {exc}") from None
 
 
-def run_folder_tree(folder: Path) -> Tree:
-    """The tree a run folder reports (``best.json``)."""
-    path = folder / "best.json"
-    try:
-        tokens = json.loads(path.read_text(encoding="utf-8"))["tokens"]
-    except (OSError, ValueError, KeyError, TypeError):
-        raise EvobtError(f"{folder} is a folder without a readable best.json (not a finished run?)") from None
-    return read_tree(json.dumps(tokens), VOCABULARY)
-
-
 def tree_from_args(args: argparse.Namespace) -> Tree:
     if (args.tree is None) == (args.input is None):
         raise EvobtError("give either a TREE or --input FILE")
     if args.tree is not None:
-        if Path(args.tree).is_dir():
-            return run_folder_tree(Path(args.tree))
-        return read_tree(args.tree, VOCABULARY)
+        return read_tree(tree_text(args.tree), VOCABULARY)
     return parse_tree_file(args.input, read_bytes(args.input))
