@@ -15,7 +15,10 @@ a few hundred episodes to see, so a tree may still carry a second ``tuck``, a st
 The best such edit is taken and the edits are tried again from there, until none
 qualifies, so at the end no take-away edit improves the tree beyond two standard errors
 and no control node has one child (unless dissolving it was worse). Such edits are few
-(about one per leaf), so the cost is small: ``episodes`` for each of them per edit taken.
+(about one per leaf), and most break the tree: each is screened on the first
+:data:`SCREEN_SHARE` of the episodes, and only those not worse there beyond two standard
+errors are judged on them all. A round of a 40-node tree then costs about 30 screens and
+a few full checks.
 """
 
 from __future__ import annotations
@@ -31,6 +34,8 @@ from evobt.stats import mean_and_margin
 
 ScoreOn = Callable[[list[Tree], int, int], list[list[float]]]
 ACCEPT_Z = 2.0
+SCREEN_SHARE = 0.1
+"""The share of the episodes every take-away is screened on first."""
 
 
 @dataclass(frozen=True)
@@ -69,6 +74,10 @@ def one_child_nodes(tree: Tree) -> int:
     return sum(1 for start, token in enumerate(tree) if is_control(token) and len(child_starts(tree, start)) == 1)
 
 
+def _not_worse(gain: float, margin: float) -> bool:
+    return gain >= -margin
+
+
 @dataclass(frozen=True)
 class Tidied:
     tree: Tree
@@ -86,15 +95,20 @@ def tidy(
     tell: Callable[[str], None] = lambda text: None,
 ) -> Tidied:
     """Take-away edits while one qualifies, each judged on the ``count`` episodes from ``base``."""
-    scored: dict[Tree, list[float]] = {}
+    screen_count = max(1, int(count * SCREEN_SHARE))
+    screened: dict[Tree, list[float]] = {}
+    judged: dict[Tree, list[float]] = {}
     spent = 0
 
-    def values(trees: Sequence[Tree]) -> None:
+    def score(trees: Sequence[Tree], into: dict[Tree, list[float]], number: int) -> None:
         nonlocal spent
-        fresh = [option for option in dict.fromkeys(trees) if option not in scored]
-        for option, result in zip(fresh, score_on(fresh, base, count), strict=True):
-            scored[option] = result
-        spent += len(fresh) * count
+        fresh = [option for option in dict.fromkeys(trees) if option not in into]
+        for option, result in zip(fresh, score_on(fresh, base, number), strict=True):
+            into[option] = result
+        spent += len(fresh) * number
+
+    def paired(option: Tree, current: Tree, values: dict[Tree, list[float]]) -> tuple[float, float]:
+        return mean_and_margin([a - b for a, b in zip(values[option], values[current], strict=True)], z=ACCEPT_Z)
 
     edits = 0
     while True:
@@ -102,12 +116,13 @@ def tidy(
         if not options:
             break
         tell(f"tidying: {len(options)} edits that only take away, on {count} episodes")
-        values([tree, *(option.tree for option in options)])
+        if screen_count < count:
+            score([tree, *(option.tree for option in options)], screened, screen_count)
+            options = [option for option in options if _not_worse(*paired(option.tree, tree, screened))]
+        score([tree, *(option.tree for option in options)], judged, count)
         best, best_gain = None, -math.inf
         for option in options:
-            gain, margin = mean_and_margin(
-                [a - b for a, b in zip(scored[option.tree], scored[tree], strict=True)], z=ACCEPT_Z
-            )
+            gain, margin = paired(option.tree, tree, judged)
             qualifies = gain >= -margin if option.dissolves else gain > margin
             if qualifies and (gain > best_gain or (gain == best_gain and option.dissolves)):
                 best, best_gain = option, gain
