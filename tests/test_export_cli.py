@@ -159,3 +159,9 @@ def test_evaluate_trace_and_transfer_take_a_run_folder_for_its_tree(tmp_path: Pa
         from_text = subprocess.run([sys.executable, "-m", "evobt", *command, text], capture_output=True, text=True,
                                    check=True).stdout
         assert from_folder == from_text and from_folder
+
+
+def test_a_tree_too_long_for_a_file_name_is_still_a_tree() -> None:
+    long_tree = "s( " + " ".join(["localise"] * 60) + " )"
+    code, err = run_cli("show", long_tree)
+    assert code == 0, err

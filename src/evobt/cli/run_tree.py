@@ -11,7 +11,10 @@ from evobt.errors import EvobtError
 def tree_text(text: str) -> str:
     """``text`` itself, or, when it names a run folder, the tree the run reports (``best.json``)."""
     folder = Path(text)
-    if not folder.is_dir():
+    try:
+        if not folder.is_dir():
+            return text
+    except OSError:  # a tree's text too long for a file name
         return text
     try:
         return json.dumps(json.loads((folder / "best.json").read_text(encoding="utf-8"))["tokens"])
