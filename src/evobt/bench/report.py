@@ -165,6 +165,9 @@ def markdown(results: Results, command: str) -> str:
         "",
         *python_engine_section(results),
         *(section.markdown() for section in results.sections),
+        "Measurements made apart from `evobt bench` (a version before a change against the one after it, peak "
+        "memory of long runs, start-up of the command line) are in [history.md](history.md).",
+        "",
     ]
     return "\n".join(lines)
 
