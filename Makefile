@@ -25,8 +25,9 @@ demo: install
 lint: install
 	$(BIN)/ruff check src tests
 
+# Bytecode is cached even where the environment says not to: the tests start many evobt processes.
 test: install lint
-	$(BIN)/python -m pytest -q -n auto --dist loadgroup
+	env -u PYTHONDONTWRITEBYTECODE $(BIN)/python -m pytest -q -n auto --dist loadgroup
 
 bench: install
 	$(BIN)/evobt bench

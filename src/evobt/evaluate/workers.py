@@ -114,7 +114,7 @@ class WorkerScorer:
         at_home = count * self.seconds_per_episode
         if (
             self.workers.size < 2 and self.workers.executor == "local"
-            or count < 2 * MIN_PIECE
+            or count < 2
             or at_home < MIN_PARALLEL_SECONDS
             or (at_home < START_WORTH_SECONDS[self.workers.executor] and not self.workers.started)
             or self.unusable
