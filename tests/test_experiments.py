@@ -2,11 +2,8 @@
 
 from __future__ import annotations
 
-import shutil
-import socket
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 import pytest
@@ -56,29 +53,6 @@ def test_ray_gives_the_same_results(one_job: Path, tmp_path: Path) -> None:
     pytest.importorskip("ray")
     run_experiment(experiment("safety"), tmp_path / "ray", jobs=2, executor="ray", **TINY)
     assert results(tmp_path / "ray") == results(one_job)
-
-
-@pytest.mark.xdist_group("ray")
-def test_ray_runs_on_a_started_cluster_and_privately_beside_it(one_job: Path, tmp_path: Path) -> None:
-    """With ``ray start`` running, --ray-address reaches it, and no address still means a private instance."""
-    pytest.importorskip("ray")
-    ray_command = Path(sys.executable).with_name("ray")
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        port = probe.getsockname()[1]
-    ray_folder = tempfile.mkdtemp(prefix="ray", dir="/tmp")  # short: Ray's socket paths must fit
-    subprocess.run([str(ray_command), "start", "--head", "--num-cpus", "1", "--include-dashboard=false",
-                    "--node-ip-address", "127.0.0.1", "--port", str(port), "--temp-dir", ray_folder],
-                   check=True, capture_output=True, timeout=120)
-    try:
-        run_experiment(experiment("safety"), tmp_path / "cluster", jobs=2, executor="ray",
-                       ray_address=f"127.0.0.1:{port}", **TINY)
-        run_experiment(experiment("safety"), tmp_path / "private", jobs=2, executor="ray", **TINY)
-    finally:
-        subprocess.run([str(ray_command), "stop", "--force"], check=False, capture_output=True, timeout=120)
-        shutil.rmtree(ray_folder, ignore_errors=True)
-    assert results(tmp_path / "cluster") == results(one_job)
-    assert results(tmp_path / "private") == results(one_job)
 
 
 def test_running_again_keeps_finished_runs(one_job: Path) -> None:

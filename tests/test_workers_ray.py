@@ -1,5 +1,7 @@
-"""One run on a real Ray cluster of two nodes started on this machine with ``ray start``:
-both nodes do work, and a Ray worker and a node that go away mid-run change nothing.
+"""A real Ray cluster of two nodes started on this machine with ``ray start``: an
+experiment reaches it by its address (and a private instance beside it without one);
+one learning run puts work on both nodes, and a Ray worker and a node that go away
+mid-run change nothing (the last test, since it takes a node away).
 
 The head node's health checks are quickened (environment variables of ``ray start``) so
 that a dead node is noticed in about a second instead of half a minute.
@@ -88,6 +90,17 @@ def start_on(cluster_address: str, folder: Path) -> subprocess.Popen[str]:
          "--executor", "ray", "--ray-address", cluster_address],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
     )
+
+
+def test_an_experiment_runs_on_the_cluster_and_privately_beside_it(cluster: tuple[str, int], tmp_path: Path) -> None:
+    """With ``ray start`` running, --ray-address reaches it, and no address still means a private instance."""
+    from evobt.experiments import experiment, run_experiment
+    from test_experiments import TINY, results
+
+    run_experiment(experiment("safety"), tmp_path / "one", jobs=1, **TINY)
+    run_experiment(experiment("safety"), tmp_path / "cluster", jobs=2, executor="ray", ray_address=cluster[0], **TINY)
+    run_experiment(experiment("safety"), tmp_path / "private", jobs=2, executor="ray", **TINY)
+    assert results(tmp_path / "cluster") == results(tmp_path / "one") == results(tmp_path / "private")
 
 
 def kill_a_ray_worker() -> bool:

@@ -61,6 +61,8 @@ class SearchRun:
     """Wall seconds when the run's best tree was first as good as its final one (:func:`found_at`)."""
     detailed: InDetail | None = None
     """The best tree in the comparison's detailed simulator, when it names one."""
+    confirm_s: float = 0.0
+    """Wall seconds the run spent confirming its tree in a detailed simulator (``--confirm``)."""
 
     @property
     def wall_to_found(self) -> float:
@@ -154,7 +156,7 @@ def load_search_run(
     runs = [SearchRun(
         target.name, method, config.seed, float(final["success_rate"]), float(final["fitness_mean"]),
         expert_success, expert_fitness, float(meta.get("wall_s", 0.0)), total, curve, str(final["text"]), found_s,
-        detailed,
+        detailed, float(meta.get("confirm_in_s", 0.0)),
     )]
     if plan:
         from evobt.plan import make_plan
@@ -342,8 +344,10 @@ def _detailed_section(
         "the run's level), against its success rate in the state machine on the run's 1000 fresh episodes at the "
         f"same level. It holds when at every level it does no worse in {name} by more than 0.1. Medians, with the "
         "worst run in brackets.", "",
-        f"| condition | method | hold in {name} | level | state machine | {name} |",
-        "|---|---|---|---|---|---|",
+        f"'s confirming': the wall seconds a run spent confirming its tree in {name} (--confirm), median (most).",
+        "",
+        f"| condition | method | hold in {name} | level | state machine | {name} | s confirming |",
+        "|---|---|---|---|---|---|---|",
     ]
     for target in comparison.targets:
         for method in _methods(comparison):
@@ -354,9 +358,10 @@ def _detailed_section(
             for level in runs[0].detailed.levels if runs[0].detailed is not None else ():
                 machine = [run.detailed.levels[level][0] for run in runs if run.detailed is not None]
                 detailed = [run.detailed.levels[level][1] for run in runs if run.detailed is not None]
+                confirming = _range([run.confirm_s for run in runs], 1, worst_is_low=False)
                 lines.append(
                     f"| {target.label} | {labels[method]} | {held}/{len(runs)} | {level} | "
-                    f"{_range(machine, 3)} | {_range(detailed, 3)} |"
+                    f"{_range(machine, 3)} | {_range(detailed, 3)} | {confirming} |"
                 )
     return lines
 

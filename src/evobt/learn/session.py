@@ -314,11 +314,15 @@ class LearningSession:
             progress.update(state.generation, state.cache.episodes, self.search.describe(state), force=True)
             progress.close()
             self._checkpoint(state, final=True)
+            evolved_s = self._clock()
+            confirm_s = 0.0
             try:
                 interrupt.raise_now()
                 conclusion = self.search.conclude(state, progress.stage, self.out_of_time)
                 if self.config.confirm_in:
+                    started = self._clock()
                     conclusion = self._confirm_in_detail(conclusion, progress.stage)
+                    confirm_s = self._clock() - started
             except KeyboardInterrupt:
                 progress.close()
                 self._mark_interrupted()
@@ -334,6 +338,9 @@ class LearningSession:
             stop_reason="time limit reached" if timed_out else self.search.stop_reason(state),
             episodes=state.cache.episodes + conclusion.extra_episodes,
         )
+        meta["evolution_s"] = round(evolved_s, 3)
+        if self.config.confirm_in:
+            meta["confirm_in_s"] = round(confirm_s, 3)
         if self.config.time_limit_s:
             meta["time_limit_s"] = self.config.time_limit_s
         if isinstance(self.scorer, WorkerScorer):
