@@ -40,7 +40,7 @@ _PLAN_ALTERNATIVES_RACING_POLISH_BRANCHES = {
 }
 
 OFFERED_PRESETS: dict[str, dict[str, Any]] = {
-    "default": {**_PLAN_ALTERNATIVES_RACING_POLISH_BRANCHES, "stop_patience": 1.0, "stop_min_generations": 300,
+    "default": {**_PLAN_ALTERNATIVES_RACING_POLISH_BRANCHES, "stop_patience": 1.0, "stop_min_generations": 1000,
                 "tidy_episodes": 20_000, "plan_repair": True},
     "racing": dict(_RACING),
     "paper": {"search": "paper-gp"},

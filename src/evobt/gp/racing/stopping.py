@@ -15,7 +15,7 @@ counts only, so a run stops at the same generation on any machine.
 It applies where actions can fail. Where nothing fails a tree costs one episode, so a
 whole run is cheap, and there the last gains come late: in scenario 1 the default search
 holds a tree of -15.5 after 60 generations and finds the -15.0 one (three edits away)
-after 2700 to 4600; the rule would stop it near generation 360.
+after 2700 to 4600; the rule would stop it long before.
 """
 
 from __future__ import annotations
