@@ -110,9 +110,9 @@ def test_a_fingerprint_is_the_same_in_every_process() -> None:
     import subprocess
     import sys
 
-    from evobt.gp.cache import fingerprint
+    from evobt.gp.fingerprints import fingerprint
 
-    code = "from evobt.gp.cache import fingerprint; print(fingerprint(('f(', 'have_block?', 'pick', ')')))"
+    code = "from evobt.gp.fingerprints import fingerprint; print(fingerprint(('f(', 'have_block?', 'pick', ')')))"
     seen = {
         subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                        env={**os.environ, "PYTHONHASHSEED": seed}).stdout.strip()
@@ -120,3 +120,15 @@ def test_a_fingerprint_is_the_same_in_every_process() -> None:
     }
     assert seen == {str(fingerprint(("f(", "have_block?", "pick", ")")))}
     assert fingerprint(("pick",)) != fingerprint(("place",)) and 0 <= fingerprint(("pick",)) < 2**60
+
+
+def test_fingerprints_hold_what_was_added_across_merges(monkeypatch: pytest.MonkeyPatch) -> None:
+    import evobt.gp.fingerprints as module
+
+    monkeypatch.setattr(module, "RECENT", 7)
+    kept = module.Fingerprints()
+    genomes = [("localise",) * k for k in range(1, 100)]
+    kept.update(genomes)
+    assert len(kept) == len(genomes) and all(kept.holds(genome) for genome in genomes)
+    assert not any(kept.holds(("tuck",) * k) for k in range(1, 100))
+    assert list(kept._sorted) == sorted(kept._sorted) and len(kept._recent) < 7

@@ -16,35 +16,31 @@ them back.
 
 Memory: a search refuses offspring it has scored before, so it must know every genome it
 ever scored, some millions in a long run. Of a genome that has left the search and cannot
-come back, only that it was scored matters; :meth:`FitnessCache.forget` keeps just a
-60-bit fingerprint of it (about 70 bytes where a whole entry takes about 350), and
-:attr:`FitnessCache.scored` answers for both kinds. The fingerprint is the same in every
-process, so a run forgets, resumes and refuses alike anywhere; two genomes would share
-one with a chance of about one in a million in a run of fifty million episodes, and then
-one novel genome would be refused as if scored, in every process alike.
+come back, only that it was scored matters; :meth:`FitnessCache.forget` keeps just its
+fingerprint (:mod:`evobt.gp.fingerprints`, 8 bytes where a whole entry takes about 350),
+and :attr:`FitnessCache.scored` answers for both kinds. Asking the fingerprints costs more
+than asking the entries, so a run forgets only once it holds :data:`ENTRIES_KEPT`.
 """
 
 from __future__ import annotations
 
-import hashlib
 import math
 from collections.abc import Callable, Collection, Iterable, Sequence
 
 from evobt.genome.tokens import Tree
 from evobt.gp.compiled import compiled_module
+from evobt.gp.fingerprints import Fingerprints
 from evobt.rng import RandomStream
 from evobt.stats import Z95
 
 BatchScorer = Callable[[Sequence[Tree], Sequence[int]], tuple[Sequence[float], Sequence[bool]]]
 
 
-ENTRIES_KEPT = 250_000
-"""Entries a run keeps before it forgets those of genomes that left its search (about 90 MB)."""
-
-
-def fingerprint(genome: Tree) -> int:
-    """A 60-bit number of a genome, the same in every process (Python's hash of a string is not)."""
-    return int.from_bytes(hashlib.blake2b(" ".join(genome).encode(), digest_size=8).digest(), "little") >> 4
+ENTRIES_KEPT = 2_000_000
+"""Entries a run keeps before it forgets those of genomes that left its search (about 700 MB):
+more than a default run of 5 million episodes (about 650 000 genomes) or of 8000
+deterministic generations (about 1.7 million) holds, so they never pay for asking the
+fingerprints."""
 
 
 class ScoredGenomes:
@@ -52,12 +48,12 @@ class ScoredGenomes:
 
     __slots__ = ("counts", "forgotten")
 
-    def __init__(self, counts: dict[Tree, int], forgotten: set[int]) -> None:
+    def __init__(self, counts: dict[Tree, int], forgotten: Fingerprints) -> None:
         self.counts = counts
         self.forgotten = forgotten
 
     def __contains__(self, genome: object) -> bool:
-        return genome in self.counts or fingerprint(genome) in self.forgotten  # type: ignore[arg-type]
+        return genome in self.counts or self.forgotten.holds(genome)  # type: ignore[arg-type]
 
     def __len__(self) -> int:
         return len(self.counts) + len(self.forgotten)
@@ -75,7 +71,7 @@ class FitnessCache:
         self.episodes = 0
         self.touched: set[Tree] = set()
         """Genomes evaluated since a run folder last recorded them (it clears the set)."""
-        self.forgotten: set[int] = set()
+        self.forgotten = Fingerprints()
         """Fingerprints of genomes scored before whose entries were let go (:meth:`forget`)."""
         self._scored = ScoredGenomes(self.counts, self.forgotten)
         self._pending: list[tuple[Tree, int]] = []
@@ -96,7 +92,7 @@ class FitnessCache:
         counts, sums, squares, forgotten = self.counts, self.sums, self.squares, self.forgotten
         gone = [genome for genome in counts if genome not in keep]
         for genome in gone:
-            forgotten.add(fingerprint(genome))
+            forgotten.add(genome)
             del counts[genome]
             sums.pop(genome, None)
             squares.pop(genome, None)
@@ -229,4 +225,4 @@ class FitnessCache:
         Only their fingerprints are kept (as :meth:`forget` keeps them), so any other use
         fails loudly; restore the entries of the genomes still in the search afterwards.
         """
-        self.forgotten.update(map(fingerprint, genomes))
+        self.forgotten.update(genomes)
