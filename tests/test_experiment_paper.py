@@ -52,7 +52,11 @@ def test_the_report_gives_every_claim_a_verdict_and_every_figure(paper: Path) ->
     report = (paper / "report.md").read_text()
     table = report.split("| claim | what evobt measured | verdict |\n|---|---|---|\n")[1].split("\n\n")[0]
     claims = table.splitlines()
-    assert len(claims) == 4 and all(VERDICT.search(line) for line in claims)
+    assert len(claims) == 3 and all(VERDICT.search(line) for line in claims)
+    beyond = report.split("## Beyond the paper: scenarios 2 and 3")[1].split("## Figures and tables")[0]
+    assert "come from the authors' code, not from a claim of the paper" in beyond
+    assert "| Does the paper's GP learn scenario 2 and scenario 3 as well? |" in beyond
+    assert "The GP learns" not in report
     assert report.count("Verdict: **") == 4 and report.count("Rule: ") == 4
     for link in re.findall(r"\]\(([^)]+)\)", report):
         assert (paper / link).exists(), link

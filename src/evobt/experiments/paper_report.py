@@ -249,7 +249,7 @@ def scenarios_claim(part: Part) -> Claim:
         verdict = f"holds in most runs ({done}/{total} runs)"
     else:
         verdict = f"does not hold ({done}/{total} runs complete the task)"
-    return Claim(f"The GP learns {names} as well.", "; ".join(measured) + ".", verdict, rule, table)
+    return Claim(f"Does the paper's GP learn {names} as well?", "; ".join(measured) + ".", verdict, rule, table)
 
 
 def _figure_nine(name: str, part: Part) -> list[str]:
@@ -270,13 +270,17 @@ def _figure_nine(name: str, part: Part) -> list[str]:
     return lines
 
 
+def _claim_section(title: str, claim: Claim) -> list[str]:
+    return [f"### {title}", "", f"Verdict: **{claim.verdict}**.", "", f"Rule: {claim.rule}", "", *claim.table, ""]
+
+
 def paper_markdown(settings: dict[str, object], runs_asked: int, parts: dict[str, Part], reference: float) -> str:
     claims = [
         faults_claim(parts["faults"], reference),
         noise_claim(parts["noise"]),
         safety_claim(parts["safety"]),
-        scenarios_claim(parts["scenarios"]),
     ]
+    beyond = scenarios_claim(parts["scenarios"])
     command = (
         f"evobt experiment paper --runs {settings['runs']} --generations {settings['generations']} "
         f"--seed {settings['seed']} --final-episodes {settings['final_episodes']}"
@@ -296,16 +300,19 @@ def paper_markdown(settings: dict[str, object], runs_asked: int, parts: dict[str
         "",
     ]
     for number, claim in enumerate(claims, start=1):
-        lines += [
-            f"### {number}. {claim.statement}",
-            "",
-            f"Verdict: **{claim.verdict}**.",
-            "",
-            f"Rule: {claim.rule}",
-            "",
-            *claim.table,
-            "",
-        ]
+        lines += _claim_section(f"{number}. {claim.statement}", claim)
+    lines += [
+        "## Beyond the paper: scenarios 2 and 3",
+        "",
+        "The paper's experiments are all of scenario 1; scenarios 2 and 3 come from the authors' code, not from a "
+        "claim of the paper. The same rules answer whether its GP learns them too.",
+        "",
+        "| question | what evobt measured | answer |",
+        "|---|---|---|",
+        f"| {beyond.statement} | {beyond.measured} | **{beyond.verdict}** |",
+        "",
+        *_claim_section(beyond.statement, beyond),
+    ]
     lines += ["## Figures and tables", ""]
     for name, part in parts.items():
         lines += [
