@@ -131,13 +131,14 @@ def test_the_search_experiment_compares_both_searches_on_the_same_seeds_and_epis
     assert search.comparison is not None
     lean = tuple(dataclasses.replace(method, overrides={**method.overrides, "tidy_episodes": 200})
                  if method.name == "default" else method for method in search.comparison.methods)
-    comparison = dataclasses.replace(search.comparison, methods=lean)
+    comparison = dataclasses.replace(search.comparison, methods=lean, tidiness=50)
     search = dataclasses.replace(search, conditions=comparison.conditions(), comparison=comparison)
     result = run_experiment(search, folder, jobs=2, runs=1, generations=15, final_episodes=50, quiet=True)
     assert not result.failures
     with open(folder / "search.csv", newline="") as handle:
         rows = list(csv.DictReader(handle))
-    methods = {"paper", "racing", "plan-racing", "plan-racing-polish", "plan-racing-polish-branches", "default"}
+    methods = {"paper", "racing", "plan-racing", "plan-racing-polish", "plan-racing-polish-branches", "default-0.1.0",
+               "default"}
     assert len(rows) == 7 * len(methods) and {row["method"] for row in rows} == methods
     by_target: dict[str, list[dict[str, str]]] = {}
     for row in rows:
@@ -149,6 +150,7 @@ def test_the_search_experiment_compares_both_searches_on_the_same_seeds_and_epis
     assert (folder / "search-episodes.png").stat().st_size > 1000 and (folder / "search-time.png").exists()
     summary = (folder / "summary.md").read_text()
     assert "matches expert" in summary and "scenario 3, stoch3" in summary
+    assert "## Tidiness" in summary and "| default | 7 |" in summary
 
 
 def test_the_planning_experiment_compares_gp_with_and_without_the_plan_where_the_planner_applies() -> None:

@@ -66,3 +66,14 @@ def test_the_default_search_tidies_its_reported_tree_and_records_it() -> None:
     config = make_config({})
     assert config.tidy_episodes == 20_000
     assert make_config({"preset": "plan-alternatives-racing-polish-branches"}).tidy_episodes == 0
+
+
+def test_a_report_counts_what_a_reader_would_strike_out() -> None:
+    from evobt.experiments.tidiness import tidiness
+
+    score_on, checker = scorer_for("deterministic")
+    task = PickPlaceTask(1)
+    scorer = make_task_scorer(task, "deterministic", seed=7)
+    assert tidiness(tokens(FIG1), scorer, checker, 1).tidy
+    cluttered = tidiness(tokens(FIG1.replace("down pick", "f( down ) pick")), scorer, checker, 1)
+    assert cluttered.one_child_nodes == 1 and cluttered.gaining_take_aways >= 1 and not cluttered.tidy

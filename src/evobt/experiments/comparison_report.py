@@ -25,10 +25,13 @@ from evobt.evaluate.scoring import make_task_scorer
 from evobt.experiments.definitions import Comparison, Experiment, Target
 from evobt.experiments.detailed import DetailedPlayer, InDetail
 from evobt.experiments.runs import RunOutcome, read_json
+from evobt.experiments.tidiness import Tidiness, tidiness
 from evobt.gp.cache import BatchScorer
 from evobt.gp.config import load_config_file, make_config
+from evobt.gp.structure import StructureChecker
 from evobt.learn.files import atomic_write_text
 from evobt.stats import mean_and_margin
+from evobt.tasks.base import noise_free
 
 CURVE_EPISODES = 200
 CURVE_POINTS = 40
@@ -63,6 +66,8 @@ class SearchRun:
     """The best tree in the comparison's detailed simulator, when it names one."""
     confirm_s: float = 0.0
     """Wall seconds the run spent confirming its tree in a detailed simulator (``--confirm``)."""
+    tidiness: Tidiness | None = None
+    """Whether the best tree still carries what a reader would strike out, when the comparison asks."""
 
     @property
     def wall_to_found(self) -> float:
@@ -126,7 +131,12 @@ def _thin(points: list[tuple[int, float, tuple[str, ...]]]) -> list[tuple[int, f
 
 
 def load_search_run(
-    outcome: RunOutcome, target: Target, method: str, plan: bool = False, player: DetailedPlayer | None = None
+    outcome: RunOutcome,
+    target: Target,
+    method: str,
+    plan: bool = False,
+    player: DetailedPlayer | None = None,
+    tidy_episodes: int = 0,
 ) -> list[SearchRun]:
     """The run, and with ``plan`` the planner's tree alone scored on the run's episodes;
     with ``player``, the best tree in its detailed simulator too."""
@@ -153,10 +163,15 @@ def load_search_run(
     best = tuple(str(final["text"]).split())
     found_s = found_at(folder, scorer, count, best)
     detailed = player.check(config, best, seed, count) if player is not None else None
+    tidy = None
+    if tidy_episodes:
+        vocabulary = task.pools[config.pool].vocabulary
+        tidy = tidiness(best, make_task_scorer(task, config.faults, seed), StructureChecker(vocabulary.conditions,
+                        vocabulary.actions), 1 if noise_free(task, config.faults) else tidy_episodes)
     runs = [SearchRun(
         target.name, method, config.seed, float(final["success_rate"]), float(final["fitness_mean"]),
         expert_success, expert_fitness, float(meta.get("wall_s", 0.0)), total, curve, str(final["text"]), found_s,
-        detailed, float(meta.get("confirm_in_s", 0.0)),
+        detailed, float(meta.get("confirm_in_s", 0.0)), tidy,
     )]
     if plan:
         from evobt.plan import make_plan
@@ -313,6 +328,8 @@ def summary_markdown(
                                  "" if run.detailed is None else run.detailed.holds, run.tree])
     if comparison.detailed:
         lines += _detailed_section(comparison, labels, by_key)
+    if comparison.tidiness:
+        lines += _tidiness_section(comparison, labels, by_key)
     lines += ["", "## Best trees", ""]
     for target in comparison.targets:
         for method in _methods(comparison):
@@ -366,6 +383,29 @@ def _detailed_section(
     return lines
 
 
+def _tidiness_section(
+    comparison: Comparison, labels: dict[str, str], by_key: dict[tuple[str, str], list[SearchRun]]
+) -> list[str]:
+    """How many best trees of each method still carry what a reader would strike out."""
+    lines = [
+        "", "## Tidiness", "",
+        f"Each run's best tree: does a control node have one child, and does an edit that only takes away (a leaf "
+        f"removed, a one-child node replaced by its child) gain beyond two standard errors of the paired "
+        f"differences on {comparison.tidiness} common fresh episodes (one where nothing fails)?", "",
+        "| method | trees | with a one-child node | with a take-away that gains | tidy |",
+        "|---|---|---|---|---|",
+    ]
+    for method in _methods(comparison):
+        runs = [run for target in comparison.targets for run in by_key.get((target.name, method), [])
+                if run.tidiness is not None]
+        if runs:
+            one = sum(run.tidiness.one_child_nodes > 0 for run in runs if run.tidiness is not None)
+            gains = sum(run.tidiness.gaining_take_aways > 0 for run in runs if run.tidiness is not None)
+            tidy = sum(run.tidiness.tidy for run in runs if run.tidiness is not None)
+            lines.append(f"| {labels[method]} | {len(runs)} | {one} | {gains} | {tidy} |")
+    return lines
+
+
 def write_comparison_report(experiment: Experiment, folder: Path, runs_asked: int,
                             outcomes: list[RunOutcome]) -> None:
     comparison = experiment.comparison
@@ -381,7 +421,7 @@ def write_comparison_report(experiment: Experiment, folder: Path, runs_asked: in
         for outcome in sorted(outcomes, key=lambda outcome: (outcome.condition, outcome.index)):
             target, method = conditions[outcome.condition]
             plan = comparison.plans and method == planner_from
-            for run in load_search_run(outcome, target, method, plan, player):
+            for run in load_search_run(outcome, target, method, plan, player, comparison.tidiness):
                 by_key.setdefault((target.name, run.method), []).append(run)
     finally:
         if player is not None:

@@ -60,6 +60,9 @@ class Comparison:
     empty: the first method."""
     detailed: str = ""
     """A detailed simulator (a task name, such as ``mujoco``) the report also plays every best tree in."""
+    tidiness: int = 0
+    """When above 0, the report also says of every best tree whether a reader would strike
+    something out, judged on this many common fresh episodes (:mod:`evobt.experiments.tidiness`)."""
     detailed_episodes: int = 20
 
     def conditions(self) -> tuple[Condition, ...]:
@@ -132,12 +135,13 @@ SEARCH_METHODS: tuple[Method, ...] = (
     Method("plan-racing", "racing from the plan", _PLAN),
     Method("plan-racing-polish", "racing from the plan, polished", _POLISH),
     Method("plan-racing-polish-branches", "racing from the plan, polished with branches", _BRANCHES),
+    Method("default-0.1.0", "the default of evobt 0.1.0", {"preset": "plan-alternatives-racing-polish-branches"}),
     Method("default", "default", {"preset": "default"}),
 )
 """The paper's GP, then the default search's design step by step (each its switches over
-``racing``), then the default: the plan of the four middle ones tries only the first
-uncertain action (``plan_alternatives`` false)."""
-SEARCHES = Comparison(TARGETS, SEARCH_METHODS)
+``racing``), the default of evobt 0.1.0, and the default: the plan of the four middle ones
+tries only the first uncertain action (``plan_alternatives`` false)."""
+SEARCHES = Comparison(TARGETS, SEARCH_METHODS, tidiness=20_000)
 
 
 BRICKS_CLUTTER_BUDGET = 500_000
