@@ -16,6 +16,7 @@ from evobt.errors import EvobtError
 from evobt.rng import MAX_SEED
 from evobt.tasks.base import Task
 from evobt.tasks.bricks.clutter import SOLVED_TREE as CLUTTER_SOLVED
+from evobt.tasks.bricks.task import SOLVED_TREE as BRICKS_SOLVED
 from evobt.tasks.microwave import SOLVED_TREE as MICROWAVE_SOLVED
 from evobt.tasks.pickplace.pools import pool
 
@@ -148,6 +149,7 @@ BRICKS_CLUTTER_BUDGET = 500_000
 """Episodes of a bricks-clutter run: its simulator is Python, about 3000 episodes/s."""
 PLANNING_TARGETS: tuple[Target, ...] = (
     *(target for target in TARGETS if target.name in ("s1-stoch3", "s3-deterministic", "s3-stoch3")),
+    Target("bricks-noisy", "bricks, noisy", {"task": "bricks", "faults": "noisy"}, BRICKS_SOLVED),
     Target("bricks-clutter-noisy", "bricks-clutter, noisy",
            {"task": "bricks-clutter", "faults": "noisy", "episode_budget": BRICKS_CLUTTER_BUDGET}, CLUTTER_SOLVED),
     Target("bricks-clutter-hard", "bricks-clutter, hard",
@@ -155,8 +157,9 @@ PLANNING_TARGETS: tuple[Target, ...] = (
     Target("microwave-noisy", "microwave, noisy",
            {"task": "microwave", "faults": "noisy", "episode_budget": BRICKS_CLUTTER_BUDGET}, MICROWAVE_SOLVED),
 )
-"""Where the planner applies: the paper's scenarios 1 and 3, the cluttered bricks, and the
-microwave, whose starts are often not the tidy one."""
+"""Where the planner applies: the paper's scenarios 1 and 3, the brick tower (a task of
+the tutorial's size), the cluttered bricks, and the microwave, whose starts are often not
+the tidy one."""
 TRANSFER_TARGETS: tuple[Target, ...] = tuple(
     target for target in TARGETS
     if target.name in ("s1-deterministic", "s1-stoch3", "s2-stoch3", "s3-deterministic", "s3-stoch3")
