@@ -171,7 +171,7 @@ def test_a_planning_comparison_sets_the_planner_alone_beside_gp_with_and_without
 
     cheap = {"select_candidates": 4, "select_episodes": 50, "confirm_episodes": 50, "tidy_episodes": 200}
     s1 = next(target for target in PLANNING.targets if target.name == "s1-stoch3")
-    bricks = next(target for target in PLANNING.targets if target.name.startswith("bricks"))
+    bricks = next(target for target in PLANNING.targets if target.name == "bricks-clutter-noisy")
     targets = (Target(s1.name, s1.label, {**s1.settings, **cheap}, s1.expert),
                Target(bricks.name, bricks.label, {**bricks.settings, **cheap, "episode_budget": 3000}, bricks.expert))
     comparison = dataclasses.replace(PLANNING, targets=targets)
