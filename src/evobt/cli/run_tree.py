@@ -10,6 +10,8 @@ from evobt.errors import EvobtError
 
 def tree_text(text: str) -> str:
     """``text`` itself, or, when it names a run folder, the tree the run reports (``best.json``)."""
+    if not text.strip():  # Path("") is the current folder, an empty tree is not
+        return text
     folder = Path(text)
     try:
         if not folder.is_dir():
