@@ -228,3 +228,28 @@ def test_the_transfer_experiment_plays_every_best_tree_in_the_detailed_simulator
     with open(folder / "transfer.csv", newline="") as handle:
         rows = {row["method"]: row for row in __import__("csv").DictReader(handle)}
     assert rows["confirmed"]["holds_in_detail"] == "True" and rows["confirmed"]["tree"].split().count("localise") <= 1
+
+
+def test_methods_and_targets_choose_conditions_by_name_and_refuse_unknown_ones() -> None:
+    from evobt.errors import EvobtError
+    from evobt.experiments.definitions import PLANNING, with_methods, with_targets
+
+    chosen = with_targets(with_methods(PLANNING, ["default"]), ["microwave-noisy", "bricks-noisy"])
+    assert [condition.name for condition in chosen.conditions()] == ["default-bricks-noisy", "default-microwave-noisy"]
+    with pytest.raises(EvobtError, match="unknown target 'microwave'; this experiment's targets: s1-stoch3"):
+        with_targets(PLANNING, ["microwave"])
+    with pytest.raises(EvobtError, match="unknown method 'paper'"):
+        with_methods(PLANNING, ["paper"])
+
+
+@pytest.mark.parametrize(("flags", "fragment"), [
+    (["safety", "--targets", "s1-stoch3"], "experiment 'safety' compares no methods; --targets is for"),
+    (["planning", "--targets", "nowhere"], "unknown target 'nowhere'"),
+])
+def test_a_wrong_choice_of_targets_is_one_line_exit_2(tmp_path: Path, flags: list[str], fragment: str) -> None:
+    result = subprocess.run(
+        [sys.executable, "-m", "evobt", "experiment", *flags, "--out", str(tmp_path / "exp")],
+        capture_output=True, text=True, check=False, timeout=60,
+    )
+    assert result.returncode == 2 and result.stderr.count("\n") == 1 and fragment in result.stderr
+    assert not (tmp_path / "exp").exists()

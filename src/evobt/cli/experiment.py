@@ -16,7 +16,7 @@ from pathlib import Path
 from evobt.cli.options import preset_name, whole_number
 from evobt.errors import EvobtError
 from evobt.experiments import EXPERIMENTS, Experiment, experiment, run_experiment, task_faults_experiment
-from evobt.experiments.definitions import with_methods
+from evobt.experiments.definitions import with_methods, with_targets
 from evobt.experiments.paper import PAPER_EXPERIMENTS, run_paper
 from evobt.gp.presets import OFFERED_PRESETS
 from evobt.rng import MAX_SEED
@@ -42,6 +42,9 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--methods", metavar="A,B", help="search, planning, transfer: only these of the experiment's methods"
     )
+    parser.add_argument(
+        "--targets", metavar="A,B", help="search, planning, transfer: only these of the experiment's targets"
+    )
     parser.add_argument("--jobs", type=whole_number(1, 1024), default=os.cpu_count() or 1, help="parallel runs")
     parser.add_argument(
         "--workers", type=whole_number(0, 4096), default=1, metavar="N",
@@ -66,6 +69,21 @@ def _experiment(name: str, task: str) -> tuple[Experiment, str]:
     return task_faults_experiment(task, loaded), f"{loaded.name}-faults"
 
 
+def _only_chosen(chosen: Experiment, args: argparse.Namespace) -> Experiment:
+    """The experiment on the methods and targets of ``--methods`` and ``--targets``."""
+    if not (args.methods or args.targets):
+        return chosen
+    if chosen.comparison is None:
+        flag = "--methods" if args.methods else "--targets"
+        raise EvobtError(f"experiment {args.name!r} compares no methods; {flag} is for search, planning and transfer")
+    comparison = chosen.comparison
+    if args.methods:
+        comparison = with_methods(comparison, [name.strip() for name in args.methods.split(",")])
+    if args.targets:
+        comparison = with_targets(comparison, [name.strip() for name in args.targets.split(",")])
+    return dataclasses.replace(chosen, comparison=comparison, conditions=comparison.conditions())
+
+
 def run(args: argparse.Namespace) -> int:
     if args.ray_address and args.executor != "ray":
         raise EvobtError("--ray-address goes with --executor ray")
@@ -88,12 +106,7 @@ def run(args: argparse.Namespace) -> int:
         report = folder / "report.md"
     else:
         chosen, default_name = _experiment(args.name, args.task)
-        if args.methods:
-            if chosen.comparison is None:
-                raise EvobtError(f"experiment {args.name!r} compares no methods; --methods is for search, planning "
-                                 "and transfer")
-            comparison = with_methods(chosen.comparison, [name.strip() for name in args.methods.split(",")])
-            chosen = dataclasses.replace(chosen, comparison=comparison, conditions=comparison.conditions())
+        chosen = _only_chosen(chosen, args)
         folder = args.out or Path("experiments") / default_name
         result = run_experiment(chosen, folder, preset=args.preset, **common)
         report = folder / "summary.md"

@@ -77,11 +77,20 @@ class Comparison:
 
 def with_methods(comparison: Comparison, names: Sequence[str]) -> Comparison:
     """The comparison on the methods named only (refused in one line if one is not its own)."""
-    known = [method.name for method in comparison.methods]
+    return replace(comparison, methods=_chosen(comparison.methods, names, "method"))
+
+
+def with_targets(comparison: Comparison, names: Sequence[str]) -> Comparison:
+    """The comparison on the targets named only (refused in one line if one is not its own)."""
+    return replace(comparison, targets=_chosen(comparison.targets, names, "target"))
+
+
+def _chosen(items: tuple[Any, ...], names: Sequence[str], kind: str) -> tuple[Any, ...]:
+    known = [item.name for item in items]
     unknown = [name for name in names if name not in known]
     if unknown:
-        raise EvobtError(f"unknown method {unknown[0]!r}; this experiment's methods: {', '.join(known)}")
-    return replace(comparison, methods=tuple(method for method in comparison.methods if method.name in names))
+        raise EvobtError(f"unknown {kind} {unknown[0]!r}; this experiment's {kind}s: {', '.join(known)}")
+    return tuple(item for item in items if item.name in names)
 
 
 @dataclass(frozen=True)
