@@ -15,7 +15,7 @@ from evobt.gp.cache import FitnessCache
 from evobt.gp.config import make_config
 from evobt.gp.paper.variation import make_operators
 from evobt.gp.racing.grafting import graft
-from evobt.gp.racing.islands import Archipelago, Island
+from evobt.gp.racing.islands import Archipelago, Island, migrate
 from evobt.gp.racing.search import RacingSearch
 from evobt.gp.racing.simplify import removals
 from evobt.gp.search import SearchState
@@ -177,12 +177,11 @@ def test_target_fitness_stops_the_run_and_meta_says_why(tmp_path: Path) -> None:
 
 
 def test_migration_sends_each_islands_best_to_the_worst_place_of_the_next_island() -> None:
-    search = search_for({"faults": "deterministic", "islands": 3, "migrate_every": 1})
     trees = [(f"move_rand_{k}",) for k in range(1, 10)]
     islands = [
         Island(trees[3 * k : 3 * k + 3], [-10.0 * k - 1, -10.0 * k - 2, -10.0 * k - 3], -1.0, 0) for k in range(3)
     ]
-    search._migrate(Archipelago(islands, [], 0))
+    migrate(Archipelago(islands, [], 0))
     assert islands[1].trees == [trees[3], trees[4], trees[0]] and islands[1].fitness[2] == -1.0
     assert islands[2].trees == [trees[6], trees[7], trees[3]]
     assert islands[0].trees == [trees[0], trees[1], trees[6]]

@@ -46,15 +46,14 @@ from evobt.gp.config import LearnConfig
 from evobt.gp.paper.selection import elites
 from evobt.gp.paper.variation import make_operators, make_tournament, make_variation
 from evobt.gp.racing.final_choice import FinalChoice
-from evobt.gp.racing.islands import Archipelago, Island, gains
+from evobt.gp.racing.islands import Archipelago, Island, gains, migrate, select_survivors
 from evobt.gp.racing.newcomers import make_newcomers
+from evobt.gp.racing.races import Races
 from evobt.gp.racing.stopping import Record
 from evobt.gp.search import Clock, Conclusion, GenerationRecord, SearchState, reached_end, stop_reason
 from evobt.rng import RandomStream, mix64
 
 RACING_STREAM_SALT = 0x7AC1_0C5E
-ISLAND_TOP = 3
-"""How many of each island's best trees join the hall of fame's candidates."""
 
 
 class RacingSearch:
@@ -69,16 +68,14 @@ class RacingSearch:
         self.scorer = scorer
         self.conditions = conditions
         self.actions = actions
-        noisy = config.reevaluates
-        self.start_count = config.race_start if noisy else 1
-        self.step_count = config.race_step if noisy else 0
-        self.max_count = config.race_max if noisy else 1
-        self.settled_count = max(self.start_count, self.max_count // 4)
+        self.races = Races(config)
         self.variation = make_variation(config, conditions, actions)
         self.newcomers = make_newcomers(config, conditions, actions)
         self.tournament = make_tournament()
         self.operators = make_operators(config, conditions, actions, RandomStream(0))
-        self.final_choice = FinalChoice(config, scorer, self.operators.checker, conditions, actions, noisy)
+        self.final_choice = FinalChoice(
+            config, scorer, self.operators.checker, conditions, actions, config.reevaluates
+        )
 
     # ----- generations -----
 
@@ -98,8 +95,8 @@ class RacingSearch:
         ]
         cache.resolve()
         for island in islands:
-            island.fitness = self._scores(island.trees, cache)
-            island.best = self._settled_best(island, cache)
+            island.fitness = self.races.scores(island.trees, cache)
+            island.best = self.races.settled_best(island, cache)
         state = SearchState(0, rng, cache, [], islands[0].trees[0], 0.0, Archipelago(islands, [], 0))
         self._update_hall(state)
         self._update_stopping_record(state)
@@ -111,13 +108,9 @@ class RacingSearch:
         rng = state.rng
         cache = state.cache
         world: Archipelago = state.extra
-        if self.step_count:
-            for island in world.islands:
-                for tree in island.trees:
-                    cache.request_up_to((tree,), min(self.max_count, cache.counts[tree] + self.step_count))
-            cache.resolve()
-            for island in world.islands:
-                island.fitness = self._scores(island.trees, cache)
+        races = self.races
+        if races.step_count:
+            races.run_on(world, cache)
         broods = []
         for island in world.islands:
             crossover_children, mutation_children = self.variation.offspring(
@@ -125,18 +118,20 @@ class RacingSearch:
             )
             brood = crossover_children + mutation_children
             brood += self._grafts(island, brood, rng, cache)
-            cache.request_up_to(brood, self.start_count)
+            cache.request_up_to(brood, races.start_count)
             broods.append(brood)
         cache.resolve()
         for island, brood in zip(world.islands, broods, strict=True):
-            self._select(island, brood, self._scores(brood, cache), rng)
+            select_survivors(
+                island, brood, races.scores(brood, cache), config.population, config.n_elites, self.tournament, rng
+            )
         state.generation += 1
         generation = state.generation
         if config.migrate_every and len(world.islands) > 1 and generation % config.migrate_every == 0:
-            self._migrate(world)
+            migrate(world)
         leader = max(range(len(world.islands)), key=lambda index: world.islands[index].best)
         for index, island in enumerate(world.islands):
-            settled = self._settled_best(island, cache)
+            settled = races.settled_best(island, cache)
             if gains(settled, island.best):
                 island.best, island.improved = settled, generation
             elif (
@@ -161,7 +156,7 @@ class RacingSearch:
 
     def _stalled(self, state: SearchState) -> bool:
         """The stopping rule (:mod:`evobt.gp.racing.stopping`), where actions can fail."""
-        if not self.step_count:
+        if not self.races.step_count:
             return False
         world: Archipelago = state.extra
         config = self.config
@@ -170,22 +165,15 @@ class RacingSearch:
         )
 
     def _update_stopping_record(self, state: SearchState) -> None:
-        """Offer the stopping rule's record every hall tree that has run its whole race."""
-        if not self.config.stop_patience:
-            return
-        world: Archipelago = state.extra
-        cache = state.cache
-        for tree in world.hall:
-            if cache.counts[tree] >= self.max_count:
-                low, high = cache.interval(tree)
-                world.record.offer(cache.fitness(tree), (high - low) / 2, cache.episodes, state.generation)
+        if self.config.stop_patience:
+            self.races.offer_record(state.extra, state.cache, state.generation)
 
     def _random_trees(self, rng: RandomStream, cache: FitnessCache, initial: Sequence[Tree] = ()) -> list[Tree]:
         """``initial``, then distinct random trees never scored before up to the population
         size, each scheduled for its first race."""
         config = self.config
         trees = self.newcomers.random_trees(initial, config.population, config.initial_length, rng, cache.scored)
-        cache.request_up_to(trees, self.start_count)
+        cache.request_up_to(trees, self.races.start_count)
         return trees
 
     def _grafts(self, island: Island, brood: list[Tree], rng: RandomStream, cache: FitnessCache) -> list[Tree]:
@@ -193,76 +181,15 @@ class RacingSearch:
         count = min(self.config.grafts, len(island.trees))
         return self.newcomers.grafts(island.trees, island.fitness, count, brood, rng, cache.scored)
 
-    def _select(self, island: Island, brood: list[Tree], brood_fitness: list[float], rng: RandomStream) -> None:
-        """The paper's survivor rule: elites, then a tournament over parents and offspring."""
-        selectable = island.trees + brood
-        selectable_fitness = island.fitness + brood_fitness
-        chosen = elites(selectable_fitness, self.config.n_elites)
-        elite = set(chosen)
-        rest = [index for index in range(len(selectable)) if index not in elite]
-        winners = self.tournament(
-            [selectable_fitness[index] for index in rest], self.config.population - len(chosen), rng
-        )
-        chosen += [rest[index] for index in winners]
-        island.trees = [selectable[index] for index in chosen]
-        island.fitness = [selectable_fitness[index] for index in chosen]
-
-    def _migrate(self, world: Archipelago) -> None:
-        """Each island's best replaces the worst member of the next island (if not there)."""
-        bests = [island.trees[elites(island.fitness, 1)[0]] for island in world.islands]
-        fitness = [max(island.fitness) for island in world.islands]
-        for source, (tree, value) in enumerate(zip(bests, fitness, strict=True)):
-            target = world.islands[(source + 1) % len(world.islands)]
-            if tree in target.trees:
-                continue
-            worst = min(range(len(target.fitness)), key=target.fitness.__getitem__)
-            target.trees[worst] = tree
-            target.fitness[worst] = value
-
     def _restart(self, island: Island, rng: RandomStream, cache: FitnessCache, generation: int) -> None:
         island.trees = self._random_trees(rng, cache)
         cache.resolve()
-        island.fitness = self._scores(island.trees, cache)
-        island.best = self._settled_best(island, cache)
+        island.fitness = self.races.scores(island.trees, cache)
+        island.best = self.races.settled_best(island, cache)
         island.improved = generation
 
-    def _settled_best(self, island: Island, cache: FitnessCache) -> float:
-        """The best mean among settled members (a quarter of the race run), ``-inf`` if none."""
-        return max(
-            (cache.fitness(tree) for tree in island.trees if cache.counts[tree] >= self.settled_count),
-            default=-math.inf,
-        )
-
-    def _scores(self, trees: list[Tree], cache: FitnessCache) -> list[float]:
-        """Selection scores: each mean less one standard error, the spread pooled over ``trees``.
-
-        A tree's own spread says little after a few episodes (five completed episodes
-        look certain), so the pooled one is used: a newcomer must beat a settled tree by
-        more than its luck could explain, and every tree gains as its race goes on.
-        """
-        means = cache.fitness_of(trees)
-        if not self.step_count:
-            return means
-        variances = []
-        for tree, mean in zip(trees, means, strict=True):
-            count = cache.counts[tree]
-            if count >= 2:
-                variances.append(max(0.0, (cache.squares[tree] - count * mean * mean) / (count - 1)))
-        spread = math.sqrt(statistics.fmean(variances)) if variances else 0.0
-        return [mean - spread / math.sqrt(cache.counts[tree]) for tree, mean in zip(trees, means, strict=True)]
-
     def _update_hall(self, state: SearchState) -> None:
-        """Keep the best distinct settled trees seen so far (by their current mean)."""
-        world: Archipelago = state.extra
-        cache = state.cache
-        entrants = list(world.hall)
-        for island in world.islands:
-            for index in elites(island.fitness, ISLAND_TOP):
-                tree = island.trees[index]
-                if cache.counts[tree] >= self.settled_count and tree not in entrants:
-                    entrants.append(tree)
-        ranked = elites(cache.fitness_of(entrants), self.config.select_candidates)
-        world.hall = [entrants[index] for index in ranked]
+        self.races.update_hall(state.extra, state.cache)
 
     def _record(self, state: SearchState, wall_s: float) -> None:
         world: Archipelago = state.extra
@@ -285,13 +212,7 @@ class RacingSearch:
 
     def candidates(self, state: SearchState) -> list[Tree]:
         """The hall of fame, then the best few of each island, without repeats."""
-        world: Archipelago = state.extra
-        chosen = list(world.hall)
-        for island in world.islands:
-            for index in elites(island.fitness, ISLAND_TOP):
-                if island.trees[index] not in chosen:
-                    chosen.append(island.trees[index])
-        return chosen
+        return self.races.candidates(state.extra)
 
     def conclude(
         self,

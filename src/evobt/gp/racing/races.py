@@ -1,0 +1,99 @@
+"""The races of the racing search: how many episodes a tree has earned, how trees are
+ranked on them, and the hall of fame of the trees that have run far enough to trust.
+
+A new tree starts on ``race_start`` episodes and earns ``race_step`` more each generation
+it survives, up to ``race_max``; where nothing fails one episode says it all and there is
+no race. A tree is *settled* once it has run a quarter of its race: only settled trees
+count as an island's best or enter the hall of fame, so a newcomer's lucky start does
+not. The stopping rule's record (:mod:`evobt.gp.racing.stopping`) takes only trees that
+have run the whole race.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+
+from evobt.genome.tokens import Tree
+from evobt.gp.cache import FitnessCache
+from evobt.gp.config import LearnConfig
+from evobt.gp.paper.selection import elites
+from evobt.gp.racing.islands import Archipelago, Island
+
+ISLAND_TOP = 3
+"""How many of each island's best trees join the hall of fame's candidates."""
+
+
+class Races:
+    """The race lengths of one configuration, and the rankings read from them."""
+
+    def __init__(self, config: LearnConfig) -> None:
+        noisy = config.reevaluates
+        self.start_count = config.race_start if noisy else 1
+        self.step_count = config.race_step if noisy else 0
+        self.max_count = config.race_max if noisy else 1
+        self.settled_count = max(self.start_count, self.max_count // 4)
+        self.hall_size = config.select_candidates
+
+    def run_on(self, world: Archipelago, cache: FitnessCache) -> None:
+        """Every member of every island earns its next ``race_step`` episodes (scored in one
+        batch), and the islands' selection scores follow."""
+        for island in world.islands:
+            for tree in island.trees:
+                cache.request_up_to((tree,), min(self.max_count, cache.counts[tree] + self.step_count))
+        cache.resolve()
+        for island in world.islands:
+            island.fitness = self.scores(island.trees, cache)
+
+    def scores(self, trees: list[Tree], cache: FitnessCache) -> list[float]:
+        """Selection scores: each mean less one standard error, the spread pooled over ``trees``.
+
+        A tree's own spread says little after a few episodes (five completed episodes
+        look certain), so the pooled one is used: a newcomer must beat a settled tree by
+        more than its luck could explain, and every tree gains as its race goes on.
+        """
+        means = cache.fitness_of(trees)
+        if not self.step_count:
+            return means
+        variances = []
+        for tree, mean in zip(trees, means, strict=True):
+            count = cache.counts[tree]
+            if count >= 2:
+                variances.append(max(0.0, (cache.squares[tree] - count * mean * mean) / (count - 1)))
+        spread = math.sqrt(statistics.fmean(variances)) if variances else 0.0
+        return [mean - spread / math.sqrt(cache.counts[tree]) for tree, mean in zip(trees, means, strict=True)]
+
+    def settled_best(self, island: Island, cache: FitnessCache) -> float:
+        """The best mean among settled members, ``-inf`` if none."""
+        return max(
+            (cache.fitness(tree) for tree in island.trees if cache.counts[tree] >= self.settled_count),
+            default=-math.inf,
+        )
+
+    def update_hall(self, world: Archipelago, cache: FitnessCache) -> None:
+        """Keep the best distinct settled trees seen so far (by their current mean)."""
+        entrants = list(world.hall)
+        for island in world.islands:
+            for index in elites(island.fitness, ISLAND_TOP):
+                tree = island.trees[index]
+                if cache.counts[tree] >= self.settled_count and tree not in entrants:
+                    entrants.append(tree)
+        ranked = elites(cache.fitness_of(entrants), self.hall_size)
+        world.hall = [entrants[index] for index in ranked]
+
+    def offer_record(self, world: Archipelago, cache: FitnessCache, generation: int) -> None:
+        """Offer the stopping rule's record every hall tree that has run its whole race."""
+        for tree in world.hall:
+            if cache.counts[tree] >= self.max_count:
+                low, high = cache.interval(tree)
+                world.record.offer(cache.fitness(tree), (high - low) / 2, cache.episodes, generation)
+
+    @staticmethod
+    def candidates(world: Archipelago) -> list[Tree]:
+        """The hall of fame, then the best few of each island, without repeats."""
+        chosen = list(world.hall)
+        for island in world.islands:
+            for index in elites(island.fitness, ISLAND_TOP):
+                if island.trees[index] not in chosen:
+                    chosen.append(island.trees[index])
+        return chosen
