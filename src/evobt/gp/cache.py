@@ -36,11 +36,12 @@ from evobt.stats import Z95
 BatchScorer = Callable[[Sequence[Tree], Sequence[int]], tuple[Sequence[float], Sequence[bool]]]
 
 
-ENTRIES_KEPT = 2_000_000
-"""Entries a run keeps before it forgets those of genomes that left its search (about 700 MB):
-more than a default run of 5 million episodes (about 650 000 genomes) or of 8000
-deterministic generations (about 1.7 million) holds, so they never pay for asking the
-fingerprints."""
+ENTRIES_KEPT = 1_500_000
+"""Entries a run keeps before it forgets those of genomes that left its search (about 600 MB):
+more than a default run of 5 million episodes (about 650 000 genomes) holds, so it never
+pays for asking the fingerprints; a deterministic run of 8000 generations (about 1.7
+million) forgets near its end. With 2 million, a run of 50 million episodes peaked at
+1.01 GB."""
 
 
 class ScoredGenomes:
