@@ -50,16 +50,29 @@ def test_a_stray_leaf_and_a_one_child_node_are_taken_away_and_nothing_else() -> 
     assert again.tree == tokens(FIG1) and again.edits == 0 and again.episodes == len(take_aways(tokens(FIG1))) + 1
 
 
-def test_under_faults_only_gains_beyond_two_standard_errors_count() -> None:
+def test_under_faults_a_leaf_goes_when_the_tree_does_better_without_it() -> None:
     """At stoch3 a second ``localise`` in a row costs its time in every episode: it goes. A
-    second ``tuck`` gains nothing a paired comparison of 20 000 episodes can tell from
-    noise (-0.16 +- 1.4 here): it stays."""
+    second ``tuck`` does worse without it on these episodes (-0.16 +- 1.4): it stays."""
     score_on, checker = scorer_for("stoch3")
     doubled = tokens(FIG1.replace("localise", "localise localise"))
     result = tidy(doubled, score_on, checker, base=1000, count=20_000)
     assert result.tree == tokens(FIG1) and result.edits == 1
     tucked = tokens(FIG1.replace("s( tuck move_pick0 )", "s( tuck tuck move_pick0 )"))
     assert tidy(tucked, score_on, checker, base=1000, count=20_000).tree == tucked
+
+
+def test_a_small_gain_within_its_noise_removes_a_leaf_and_a_small_loss_does_not() -> None:
+    tree = tokens("s( a b c )")
+    gains = {tokens("s( a c )"): 0.1, tokens("s( b c )"): -0.1}
+
+    def score_on(trees: list[Tree], base: int, count: int) -> list[list[float]]:
+        """Paired gains of +-1 around each option's mean: well within two standard errors."""
+        return [[gains.get(option, -5.0) + (1.0 if k % 2 else -1.0) if option != tree else 0.0 for k in range(count)]
+                for option in trees]
+
+    checker = StructureChecker(("x?",), ("a", "b", "c"))
+    result = tidy(tree, score_on, checker, base=0, count=100)
+    assert result.tree == tokens("s( a c )") and result.edits == 1
 
 
 def test_the_default_search_tidies_its_reported_tree_and_records_it() -> None:

@@ -10,11 +10,16 @@ a few hundred episodes to see, so a tree may still carry a second ``tuck``, a st
   when the child is of the parent's kind) unless that is worse beyond ``ACCEPT_Z``
   standard errors of the paired differences: a one-child node says nothing a reader
   needs, and it is nearly always the same tree to the engine;
-- a leaf is removed when that gains beyond ``ACCEPT_Z`` standard errors.
+- a leaf is removed when the tree without it does better on average over the episodes
+  (a paired mean gain above 0). Asking more, a gain beyond two standard errors, kept
+  leaves whose true gain is about that size half the time, and 20 000 other episodes
+  then showed the gain plainly (a scenario 3 tree's second ``move_pick0``: +1.1 +- 1.8
+  here, +4.1 +- 1.8 there). A leaf that does nothing still costs its length, so it
+  gains; a leaf that helps rarely (a retry) gains nothing and stays.
 
 The best such edit is taken and the edits are tried again from there, until none
-qualifies, so at the end no take-away edit improves the tree beyond two standard errors
-and no control node has one child (unless dissolving it was worse). Such edits are few
+qualifies, so at the end no take-away edit improves the tree on its episodes and no
+control node has one child (unless dissolving it was worse). Such edits are few
 (about one per leaf), and most break the tree: each is screened on the first
 :data:`SCREEN_SHARE` of the episodes, and only those not worse there beyond two standard
 errors are judged on them all. A round of a 40-node tree then costs about 30 screens and
@@ -123,7 +128,7 @@ def tidy(
         best, best_gain = None, -math.inf
         for option in options:
             gain, margin = paired(option.tree, tree, judged)
-            qualifies = gain >= -margin if option.dissolves else gain > margin
+            qualifies = gain >= -margin if option.dissolves else gain > 0
             if qualifies and (gain > best_gain or (gain == best_gain and option.dissolves)):
                 best, best_gain = option, gain
         if best is None:
