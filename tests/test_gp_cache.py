@@ -132,3 +132,19 @@ def test_fingerprints_hold_what_was_added_across_merges(monkeypatch: pytest.Monk
     assert len(kept) == len(genomes) and all(kept.holds(genome) for genome in genomes)
     assert not any(kept.holds(("tuck",) * k) for k in range(1, 100))
     assert list(kept._sorted) == sorted(kept._sorted) and len(kept._recent) < 7
+
+
+def test_fingerprints_hold_what_was_added_across_merges_and_nothing_before() -> None:
+    from evobt.gp import fingerprints
+    from evobt.gp.fingerprints import Fingerprints
+
+    held = Fingerprints()
+    assert not held and not held.holds(("pick",))
+    genomes = [("s(", f"move_rand_{k}", "pick", ")") for k in range(250)]
+    original, fingerprints.RECENT = fingerprints.RECENT, 100  # merge into the sorted array twice
+    try:
+        held.update(genomes[:200])
+    finally:
+        fingerprints.RECENT = original
+    assert len(held) == 200 and all(held.holds(genome) for genome in genomes[:200])
+    assert not any(held.holds(genome) for genome in genomes[200:])

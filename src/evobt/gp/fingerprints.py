@@ -46,9 +46,11 @@ class Fingerprints:
     def __init__(self) -> None:
         self._sorted = array("Q")
         self._recent: set[int] = set()
-        self._sieve = bytearray(SIEVE_BITS // 8)
+        self._sieve = bytearray()  # made on the first addition: most runs never forget
 
     def add(self, genome: Tree) -> None:
+        if not self._sieve:
+            self._sieve = bytearray(SIEVE_BITS // 8)
         quick = hash(genome)
         for bit in (quick & (SIEVE_BITS - 1), (quick >> 32) & (SIEVE_BITS - 1)):
             self._sieve[bit >> 3] |= 1 << (bit & 7)
@@ -62,8 +64,10 @@ class Fingerprints:
 
     def holds(self, genome: Tree) -> bool:
         """Whether ``genome`` was added (or shares a fingerprint with one that was)."""
-        quick = hash(genome)
         sieve = self._sieve
+        if not sieve:
+            return False
+        quick = hash(genome)
         for bit in (quick & (SIEVE_BITS - 1), (quick >> 32) & (SIEVE_BITS - 1)):
             if not sieve[bit >> 3] & (1 << (bit & 7)):
                 return False
