@@ -148,3 +148,12 @@ def test_learn_in_mujoco_from_a_state_machine_run(tmp_path: Path) -> None:
     assert config["initial_trees"] == [tree_to_text(t) for t in last_population(machine)]
     final = json.loads((physics / "final.json").read_text())
     assert final["episodes"] == 1 and len(final["success_ci95"]) == 2
+
+
+def test_the_documented_configuration_for_learning_in_mujoco_is_a_valid_mujoco_run() -> None:
+    from evobt.gp.config import load_config_file
+
+    path = Path(__file__).parent.parent / "docs" / "examples" / "mujoco-learn.toml"
+    config = make_config(load_config_file(path))
+    assert (config.task, config.scenario, config.faults, config.search) == ("mujoco", 1, "stoch3", "racing")
+    assert config.population == 8 and config.final_episodes == 20 and config.race_max == 10
