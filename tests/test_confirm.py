@@ -48,6 +48,17 @@ class Sweeping:
         return outcome
 
 
+class Hopeless(Sweeping):
+    """Where no tree completes an episode: only a tree that completes nothing in the state
+    machine either would be as good here as there."""
+
+    name = "hopeless"
+
+    def score_episode(self, tree, faults: str, stream: RandomStream) -> EpisodeOutcome:  # type: ignore[no-untyped-def]
+        outcome = self.machine.score_episode(tree, faults, stream)
+        return EpisodeOutcome(outcome.fitness - 500.0, False, outcome.time, outcome.ticks)
+
+
 def confirming(**values: object):
     config = make_config({"faults": "stoch3", "confirm_in": "test_confirm:Sweeping", "confirm_in_episodes": 10,
                           "workers": 1, **values})
@@ -74,6 +85,15 @@ def test_when_no_candidate_holds_a_neighbour_that_does_repairs_it() -> None:
     assert result.holds and result.repaired and list(result.chosen.tree).count("localise") == 1
     record = result.as_dict(config.confirm_in_slack)
     assert record["tried"][0]["holds"] is False and record["chosen"]["holds"] is True
+
+
+def test_a_repair_that_breaks_the_tree_in_the_state_machine_does_not_hold() -> None:
+    config, task, checker = confirming(confirm_in="test_confirm:Hopeless")
+    result = confirm_in_detail(config, task, [FIG1], checker)
+    broken = [checked for checked in result.tried[1:] if checked.machine["stoch3"].rate <= 0.1]
+    assert broken and all(checked.holds(config.confirm_in_slack) for checked in broken)  # as good there as here
+    assert not result.holds and not result.repaired and result.chosen.tree == FIG1
+    assert len(result.tried) == 1 + 2 * 4
 
 
 def test_a_run_reports_the_tree_that_holds_and_final_json_records_both_simulators(tmp_path: Path) -> None:

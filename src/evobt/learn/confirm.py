@@ -18,7 +18,9 @@ When none of the ``confirm_in_candidates`` holds, a short local search repairs t
 best one: every tree one polishing edit away (:func:`evobt.gp.racing.neighbours.neighbours`)
 is screened in the state machine; the best :data:`REPAIR_TRIES` removals there and the
 best as many other edits are tried in the detailed simulator, best in the state machine
-first, and the first that holds is reported. Removals get places of their own because
+first, and the first that holds, and keeps the state-machine success of the tree it
+repairs within ``confirm_in_slack`` at every level, is reported (a broken tree fails in
+both simulators alike, so it would hold). Removals get places of their own because
 what the state machine does not see is most often a step too many (a second turn of the
 base), whose removal the state machine rates a little worse. If none holds, the best
 candidate is reported and the record says it does not hold.
@@ -87,6 +89,11 @@ class Checked:
 
     def holds(self, slack: float) -> bool:
         return all(self.detailed[level].rate >= self.machine[level].rate - slack for level in self.detailed)
+
+    def keeps(self, reference: Checked, slack: float) -> bool:
+        """Whether at every level its state-machine success is no lower than ``reference``'s
+        by more than ``slack``: a repair must not buy holding by completing nothing in both."""
+        return all(self.machine[level].rate >= reference.machine[level].rate - slack for level in self.machine)
 
     def as_dict(self, slack: float) -> dict[str, Any]:
         return {
@@ -229,7 +236,7 @@ def confirm_in_detail(
         for number, option in enumerate(options, start=1):
             checked = confirmer.check(option, f"repair {number} of {len(options)}")
             tried.append(checked)
-            if checked.holds(slack):
+            if checked.holds(slack) and checked.keeps(tried[0], slack):
                 return _result(config, confirmer, checked, True, tried, repaired=True)
         return _result(config, confirmer, tried[0], False, tried, repaired=False)
     finally:
