@@ -9,22 +9,9 @@
 
 from __future__ import annotations
 
-from evobt.engine import Status
+from evobt.engine import Condition
 from evobt.genome import Vocabulary, tree_length
 from evobt.tasks import ActionRule, EpisodeOutcome, PlanningModel, Pool, SimulatorTask
-
-
-class Answer:
-    """A leaf done in one tick: SUCCESS when ``answer()`` is true."""
-
-    def __init__(self, answer) -> None:
-        self.answer = answer
-
-    def initialise(self) -> None:
-        pass
-
-    def update(self) -> Status:
-        return Status.SUCCESS if self.answer() else Status.FAILURE
 
 
 class Cup:
@@ -75,8 +62,8 @@ class FloorCupTask(SimulatorTask):
     def reset(self, slip: float, stream) -> Cup:
         return Cup(slip, stream)
 
-    def make_behavior(self, token: str, cup: Cup) -> Answer:
-        return Answer({
+    def make_behavior(self, token: str, cup: Cup) -> Condition:
+        return Condition({
             "cup_on_shelf?": lambda: cup.place == "shelf", "holding?": lambda: cup.place == "hand",
             "cup_on_table?": lambda: cup.place == "table", "cup_on_floor?": lambda: cup.place == "floor",
             "grasp": lambda: cup.take("table"), "pick_from_floor": lambda: cup.take("floor"),
@@ -125,11 +112,11 @@ class VaultTask(SimulatorTask):
     def reset(self, jam: float, stream) -> Vault:
         return Vault(jam, stream)
 
-    def make_behavior(self, token: str, vault: Vault) -> Answer:
+    def make_behavior(self, token: str, vault: Vault) -> Condition:
         leaves = {"open?": lambda: vault.open, "locked?": lambda: not vault.open, "open_vault": vault.open_vault,
                   "knock": lambda: True, "wait": lambda: False}
         leaves.update({dial: (lambda number=number: vault.turn(number)) for number, dial in enumerate(DIALS, 1)})
-        return Answer(leaves[token])
+        return Condition(leaves[token])
 
     def outcome(self, vault: Vault, tree, ticks: int) -> EpisodeOutcome:
         return EpisodeOutcome(100.0 * vault.open + 10.0 * vault.turned - tree_length(tree), vault.open, 0.0, ticks)

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 import evobt
-from evobt.engine import Status
+from evobt.engine import Condition
 from evobt.errors import EvobtError
 from evobt.genome import Vocabulary, rule_violations
 from evobt.genome.forms import tokens_from_text
@@ -31,17 +31,6 @@ class Corridor:
     def __init__(self, stream) -> None:
         self.stream = stream
         self.door_open = self.through = self.has_key = False
-
-
-class Done:
-    def __init__(self, answer) -> None:
-        self.answer = answer
-
-    def initialise(self) -> None:
-        pass
-
-    def update(self) -> Status:
-        return Status.SUCCESS if self.answer() else Status.FAILURE
 
 
 def _fetch_key(world: Corridor) -> bool:
@@ -92,7 +81,7 @@ class DoorTask(SimulatorTask):
         answers = {"door_open?": lambda: world.door_open, "through?": lambda: world.through,
                    "has_key?": lambda: world.has_key, "fetch_key": lambda: _fetch_key(world),
                    "open_door": lambda: _open(world), "walk": lambda: _walk(world), "sing": lambda: True}
-        return Done(answers[token])
+        return Condition(answers[token])
 
     def outcome(self, world, tree, ticks) -> EpisodeOutcome:
         return EpisodeOutcome(100.0 * world.through - len(tree), world.through, 0.0, ticks)
@@ -310,7 +299,7 @@ def test_the_plan_is_made_by_watching_the_simulator() -> None:
     """A tree the rules allow but whose planned episode fails is reported, not hidden."""
     class Stuck(DoorTask):
         def make_behavior(self, token, world):
-            return Done(lambda: False) if token == "walk" else super().make_behavior(token, world)
+            return Condition(lambda: False) if token == "walk" else super().make_behavior(token, world)
 
     plan = make_plan(Stuck())
     assert not plan.reached and "'walk'" in plan.stopped

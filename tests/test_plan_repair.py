@@ -13,6 +13,7 @@ import pytest
 import evobt
 from checked_tasks import FloorCupTask
 from evobt.cli import main
+from evobt.engine import Condition
 from evobt.errors import EvobtError
 from evobt.genome import rule_violations
 from evobt.gp import make_config
@@ -23,7 +24,7 @@ from evobt.plan.shape import Control, Step, mark, normalize, to_tokens, without
 from evobt.tasks import ActionRule, EpisodeOutcome, Pool, load_task
 from evobt.tasks.bricks.clutter import SOLVED_TREE as CLUTTER_SOLVED
 from evobt.tasks.pickplace.task import PickPlaceTask
-from test_plan import VOCABULARY, Done, DoorTask
+from test_plan import VOCABULARY, DoorTask
 
 FRESH = 20260101
 """The seed of the fresh episodes a repaired plan is judged on (none of those it was repaired on)."""
@@ -123,7 +124,7 @@ class WindyDoor(DoorTask):
     def make_behavior(self, token, world):
         if token != "walk":
             return super().make_behavior(token, world)
-        return Done(lambda: world.door_open and world.stream.random() >= world.wind and _through(world))
+        return Condition(lambda: world.door_open and world.stream.random() >= world.wind and _through(world))
 
     def reset(self, faults, stream):
         world = super().reset(faults, stream)
