@@ -1,5 +1,6 @@
 """Confirmation in a detailed simulator (``confirm_in``): the final candidates played there
-too, the first that holds reported, a repair when none does, and what final.json records.
+too, given up as soon as they cannot hold, the first that holds reported, a repair of up
+to a few edits when none does, and what final.json records.
 
 The detailed simulator here is a task of the tests' own, the paper's task where a tree
 with two ``localise`` leaves never completes (as a second turn of the base sweeps the
@@ -17,7 +18,9 @@ from evobt.errors import EvobtError
 from evobt.gp.config import make_config
 from evobt.gp.structure import StructureChecker
 from evobt.learn import learn
-from evobt.learn.confirm import confirm_in_detail, levels_checked
+from evobt.learn.confirm import confirm_in_detail
+from evobt.learn.detailed_play import CHUNK, Confirmer, levels_checked, successes_needed
+from evobt.learn.repair import ranked_edits
 from evobt.rng import RandomStream
 from evobt.tasks.base import EpisodeOutcome
 from evobt.tasks.pickplace.task import PickPlaceTask
@@ -44,6 +47,20 @@ class Sweeping:
     def score_episode(self, tree, faults: str, stream: RandomStream) -> EpisodeOutcome:  # type: ignore[no-untyped-def]
         outcome = self.machine.score_episode(tree, faults, stream)
         if list(tree).count("localise") > 1:
+            return EpisodeOutcome(outcome.fitness - 500.0, False, outcome.time, outcome.ticks)
+        return outcome
+
+
+class Graded(Sweeping):
+    """Where a second ``localise`` spoils half the episodes and a third all of them: a tree
+    with three needs two edits to hold, and the first edit comes closer."""
+
+    name = "graded"
+
+    def score_episode(self, tree, faults: str, stream: RandomStream) -> EpisodeOutcome:  # type: ignore[no-untyped-def]
+        outcome = self.machine.score_episode(tree, faults, stream)
+        extra = list(tree).count("localise") - 1
+        if extra > 1 or (extra == 1 and stream.random() < 0.5):
             return EpisodeOutcome(outcome.fitness - 500.0, False, outcome.time, outcome.ticks)
         return outcome
 
@@ -76,7 +93,17 @@ def test_the_first_candidate_that_holds_is_chosen() -> None:
     first, second = result.tried
     assert first.detailed["stoch3"].rate == 0.0 and not first.holds(config.confirm_in_slack)
     assert second.detailed["deterministic"].rate == 1.0 and second.machine["deterministic"].episodes == 1000
-    assert result.detailed_episodes == 2 * 2 * 10
+    # the first is given up after one chunk: 4 failures of 10 where holding allows 1
+    assert first.given_up and first.detailed["deterministic"].episodes == CHUNK
+    assert first.detailed["stoch3"].episodes == 0
+    assert result.detailed_episodes == CHUNK + 2 * 10
+
+
+def test_holding_needs_the_state_machine_s_rate_less_the_slack() -> None:
+    assert successes_needed(1.0, 0.1, 20) == 18
+    assert successes_needed(0.97, 0.1, 20) == 18  # 17/20 = 0.85 < 0.87
+    assert successes_needed(0.5, 0.1, 10) == 4
+    assert successes_needed(0.05, 0.1, 10) == 0
 
 
 def test_when_no_candidate_holds_a_neighbour_that_does_repairs_it() -> None:
@@ -87,13 +114,43 @@ def test_when_no_candidate_holds_a_neighbour_that_does_repairs_it() -> None:
     assert record["tried"][0]["holds"] is False and record["chosen"]["holds"] is True
 
 
-def test_a_repair_that_breaks_the_tree_in_the_state_machine_does_not_hold() -> None:
+def test_a_repair_needing_two_edits_is_found_from_the_edit_that_came_closest() -> None:
+    config, task, checker = confirming(confirm_in="test_confirm:Graded", confirm_in_episodes=20)
+    thrice = TWICE[:3] + ("localise",) + TWICE[3:]
+    result = confirm_in_detail(config, task, [thrice], checker)
+    assert result.holds and result.repaired and list(result.chosen.tree).count("localise") == 1
+    assert any(list(checked.tree).count("localise") == 2 for checked in result.tried)
+    assert result.as_dict(config.confirm_in_slack)["tried"][0]["given_up"] is True
+
+
+def test_a_repair_may_not_lose_state_machine_success_and_keeps_to_its_budget() -> None:
     config, task, checker = confirming(confirm_in="test_confirm:Hopeless")
     result = confirm_in_detail(config, task, [FIG1], checker)
-    broken = [checked for checked in result.tried[1:] if checked.machine["stoch3"].rate <= 0.1]
-    assert broken and all(checked.holds(config.confirm_in_slack) for checked in broken)  # as good there as here
+    first, *repairs = result.tried
     assert not result.holds and not result.repaired and result.chosen.tree == FIG1
-    assert len(result.tried) == 1 + 2 * 4
+    # a broken tree would fail in both simulators alike; it is not even tried
+    assert repairs and all(checked.keeps(first, config.confirm_in_slack) for checked in repairs)
+    assert all(checked.given_up and sum(side.episodes for side in checked.detailed.values()) == CHUNK
+               for checked in result.tried)
+    assert len({checked.tree for checked in result.tried}) == len(result.tried)
+    config, task, checker = confirming(confirm_in="test_confirm:Hopeless", confirm_in_repair_episodes=8)
+    result = confirm_in_detail(config, task, [FIG1], checker)
+    assert len(result.tried) == 1 + 8 // CHUNK
+
+
+def test_edits_that_behave_alike_are_tried_once() -> None:
+    config, task, checker = confirming()
+    confirmer = Confirmer(config, task, "auto", lambda text: None)
+    try:
+        edits = ranked_edits(confirmer, FIG1, checker, task.pools[config.pool].leaves, set())
+    finally:
+        confirmer.close()
+    assert edits and FIG1 not in edits and len(set(edits)) == len(edits)
+    # inserting a second ``tuck`` next to each ``tuck`` does the same as the tree itself:
+    # those copies come out alike on every screening episode, so at most one of them is left
+    tuck = FIG1.index("tuck")
+    doubled = [FIG1[:tuck] + ("tuck",) + FIG1[tuck:], FIG1[: tuck + 1] + ("tuck",) + FIG1[tuck + 1 :]]
+    assert sum(edit in doubled for edit in edits) <= 1
 
 
 def test_a_run_reports_the_tree_that_holds_and_final_json_records_both_simulators(tmp_path: Path) -> None:

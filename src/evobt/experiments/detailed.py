@@ -18,7 +18,7 @@ from evobt.evaluate.scoring import make_task_scorer
 from evobt.evaluate.workers import Workers, WorkerScorer, available_cores
 from evobt.genome.tokens import Tree
 from evobt.gp.config import LearnConfig
-from evobt.learn.confirm import detailed_task, levels_checked
+from evobt.learn.detailed_play import detailed_task, levels_checked
 from evobt.tasks.registry import scenario_options
 
 SLACK = 0.1

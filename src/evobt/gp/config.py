@@ -106,6 +106,8 @@ class LearnConfig:
     confirm_in_episodes: int = 20
     confirm_in_slack: float = 0.1
     confirm_in_candidates: int = 5
+    # when no candidate holds, a local search repairs the best one, within this many detailed episodes
+    confirm_in_repair_episodes: int = 320
     # the reported tree is tidied (evobt.gp.racing.tidy): every edit that only takes away is
     # judged on tidy_episodes common episodes (0: no tidying)
     tidy_episodes: int = 0
@@ -204,7 +206,9 @@ class LearnConfig:
         return values
 
 
-CONFIRM_IN_FIELDS = ("confirm_in", "confirm_in_episodes", "confirm_in_slack", "confirm_in_candidates")
+CONFIRM_IN_FIELDS = (
+    "confirm_in", "confirm_in_episodes", "confirm_in_slack", "confirm_in_candidates", "confirm_in_repair_episodes",
+)
 POLISH_FIELDS = (
     "polish_edits", "polish_share", "polish_screen", "polish_check", "polish_shortlist", "polish_branches",
     "polish_quick_screen",
@@ -333,6 +337,10 @@ def _check_racing(config: LearnConfig) -> None:
         raise EvobtError(f"confirm_in_slack={config.confirm_in_slack} is outside [0, 1]")
     if not 1 <= config.confirm_in_candidates <= 1000:
         raise EvobtError(f"confirm_in_candidates must be from 1 to 1000, not {config.confirm_in_candidates}")
+    if not 0 <= config.confirm_in_repair_episodes <= 10_000_000:
+        raise EvobtError(
+            f"confirm_in_repair_episodes must be from 0 to 10000000, not {config.confirm_in_repair_episodes}"
+        )
     if not 0 <= config.tidy_episodes <= 10_000_000:
         raise EvobtError(f"tidy_episodes must be from 0 (no tidying) to 10000000, not {config.tidy_episodes}")
     if config.stop_min_generations < 0:

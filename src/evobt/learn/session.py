@@ -127,7 +127,7 @@ class LearningSession:
         self.on_generation = on_generation
         self.task = config.load_task()
         if config.confirm_in:
-            from evobt.learn.confirm import detailed_task
+            from evobt.learn.detailed_play import detailed_task
 
             detailed_task(config)  # a detailed simulator that cannot play the run's trees: refused before any work
         vocabulary = self.task.pools[config.pool].vocabulary

@@ -1,0 +1,113 @@
+"""Repairing a tree that does not hold in the detailed simulator: a short local search there.
+
+A run's final candidates mostly share what the detailed simulator punishes (a turn of the
+base with the arm out), and the state machine cannot rank the edits that remove it: it
+does not see the hazard, so such an edit only costs there. The search therefore spreads
+its few detailed tries over edits that *behave* differently. Each round lists the trees
+one edit from its starting tree (:func:`evobt.gp.racing.neighbours.neighbours`) that the
+structural rules allow and screens them on :data:`REPAIR_SCREEN` state-machine episodes
+at the run's level:
+
+- an edit whose success there is lower than the starting tree's by more than the slack
+  is dropped (a broken tree fails in both simulators alike, so it would hold);
+- edits whose screening episodes come out exactly alike (fitness and completion, episode
+  by episode) behave alike, and only the best of them is kept: the tries are not spent on
+  copies of one harmless edit, such as a second ``tuck`` after a ``tuck``;
+- the rest are tried best first, removals and other edits taking turns: what the state
+  machine misses is most often a step too many, whose removal it rates lower.
+
+A try is played as a candidate is, given up as soon as it cannot hold. The first that
+holds, and keeps the state-machine success of the tree being repaired within the slack
+at every level, is the repair. When a round of :data:`REPAIR_TRIES` has none, the next
+starts from its try that came closest (its worst level nearest its state-machine rate),
+for up to :data:`REPAIR_ROUNDS` rounds, so a hazard that takes two edits can be removed;
+the search ends when ``confirm_in_repair_episodes`` detailed episodes are spent.
+"""
+
+from __future__ import annotations
+
+import math
+
+from evobt.genome.tokens import Tree
+from evobt.gp.racing.neighbours import neighbours
+from evobt.gp.racing.simplify import removals
+from evobt.gp.structure import StructureChecker
+from evobt.learn.detailed_play import Checked, Confirmer
+from evobt.rng import mix64
+
+REPAIR_SCREEN = 200
+"""State-machine episodes on which a round's edits are screened."""
+REPAIR_TRIES = 12
+"""Edits of one round tried in the detailed simulator."""
+REPAIR_ROUNDS = 3
+"""Rounds of edits: a repair is up to this many edits from the tree it repairs."""
+REPAIR_SALT = 0x2E_9A_12_00
+
+
+def repair(confirmer: Confirmer, broken: Checked, checker: StructureChecker, tried: list[Checked]) -> Checked | None:
+    """A tree a few edits from ``broken`` that holds and keeps its state-machine success,
+    or None. Every tree played is appended to ``tried``."""
+    config = confirmer.config
+    leaves = confirmer.machine.pools[config.pool].leaves
+    spent_before = confirmer.detailed_episodes
+    seen = {checked.tree for checked in tried}
+    start = broken
+    for round_number in range(1, REPAIR_ROUNDS + 1):
+        options = ranked_edits(confirmer, start.tree, checker, leaves, seen)
+        round_tried: list[Checked] = []
+        for number, option in enumerate(options[:REPAIR_TRIES], start=1):
+            if confirmer.detailed_episodes - spent_before >= config.confirm_in_repair_episodes:
+                return None
+            seen.add(option)
+            checked = confirmer.in_machine(option)
+            if not checked.keeps(broken, confirmer.slack):
+                continue
+            confirmer.in_detail(checked, f"repair {round_number}.{number}")
+            tried.append(checked)
+            round_tried.append(checked)
+            if checked.holds(confirmer.slack):
+                return checked
+        closest = max(round_tried, key=Checked.margin, default=None)
+        if closest is None or closest.margin() <= start.margin():
+            return None
+        start = closest
+    return None
+
+
+def ranked_edits(
+    confirmer: Confirmer, tree: Tree, checker: StructureChecker, leaves: tuple[str, ...], seen: set[Tree]
+) -> list[Tree]:
+    """The valid edits of ``tree`` not yet tried, one per behaviour on the screening
+    episodes, that keep its success there within the slack; removals and other edits in
+    turn, each best first."""
+    options = [option for option in neighbours(tree, leaves) if option not in seen and checker.is_valid(option)]
+    seed = mix64(confirmer.config.seed ^ REPAIR_SALT) >> 1
+    score = confirmer.machine_scorer(confirmer.config.faults, seed)
+    everyone = [tree, *options]
+    fitness, done = score([one for one in everyone for _ in range(REPAIR_SCREEN)],
+                          list(range(REPAIR_SCREEN)) * len(everyone))
+    confirmer.machine_episodes += len(everyone) * REPAIR_SCREEN
+    first = slice(0, REPAIR_SCREEN)
+    floor = sum(done[first]) - confirmer.slack * REPAIR_SCREEN
+    behaviours: dict[tuple[tuple[float, ...], tuple[bool, ...]], int] = {(tuple(fitness[first]), tuple(done[first])): 0}
+    means: dict[int, float] = {}
+    for index in range(1, len(everyone)):
+        part = slice(index * REPAIR_SCREEN, (index + 1) * REPAIR_SCREEN)
+        if sum(done[part]) < floor:
+            continue
+        key = (tuple(fitness[part]), tuple(done[part]))
+        mean = math.fsum(fitness[part]) / REPAIR_SCREEN
+        alike = behaviours.get(key)
+        if alike == 0 or (alike is not None and means[alike] >= mean):
+            continue
+        if alike is not None:
+            del means[alike]
+        behaviours[key] = index
+        means[index] = mean
+    ranked = sorted(means, key=lambda index: -means[index])
+    shorter = set(removals(tree))
+    removed = [everyone[index] for index in ranked if everyone[index] in shorter]
+    edited = [everyone[index] for index in ranked if everyone[index] not in shorter]
+    turns = [option for pair in zip(removed, edited, strict=False) for option in pair]
+    longest = removed if len(removed) > len(edited) else edited
+    return turns + longest[len(turns) // 2 :]
