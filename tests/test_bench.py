@@ -66,3 +66,12 @@ def test_the_full_plan_times_the_default_search_and_reports_it(monkeypatch: pyte
         default_search_s={"deterministic": 20.25, "stoch3": 23.5},
     )
     assert ("`evobt learn --seed 1` process, default search (s)", "20.2", "23.5") in report.rows(results)
+
+
+def test_two_runs_at_once_score_twice_one_run_s_episodes_and_end_with_its_tree() -> None:
+    from evobt.bench.workers import TASKS, side_by_side, timed_run
+
+    task, faults, _ = TASKS[1]
+    alone = timed_run(task, faults, 3000, {"workers": 1})
+    both = side_by_side(task, faults, 3000)
+    assert alone is not None and both.episodes == 2 * alone.episodes and both.tree == alone.tree

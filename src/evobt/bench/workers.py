@@ -8,6 +8,7 @@ run is made with each executor, side by side, and the results must be the same r
 from __future__ import annotations
 
 import json
+import multiprocessing
 import tempfile
 import time
 from dataclasses import dataclass
@@ -55,6 +56,24 @@ def timed_run(task: str, faults: str, budget: int, values: dict[str, object]) ->
     return RunTiming(int(meta["episodes"]) + config.final_episodes, seconds, best["text"])
 
 
+def _timed_alone(arguments: tuple[str, str, int]) -> RunTiming | None:
+    task, faults, budget = arguments
+    return timed_run(task, faults, budget, {"workers": 1})
+
+
+def side_by_side(task: str, faults: str, budget: int) -> RunTiming:
+    """Two one-process runs of the same work at once, in two spawned processes: the most
+    that any two-way split of one run could give on this machine (its cores, caches and
+    memory shared), start-up of the processes included."""
+    context = multiprocessing.get_context("spawn")
+    start = time.perf_counter()
+    with context.Pool(2) as pool:
+        first, second = pool.map(_timed_alone, [(task, faults, budget)] * 2)
+    seconds = time.perf_counter() - start
+    assert first is not None and second is not None
+    return RunTiming(first.episodes + second.episodes, seconds, first.tree)
+
+
 def worker_section(budget: int) -> Section:
     rows: list[tuple[str, ...]] = []
     for task, faults, label in TASKS:
@@ -69,11 +88,15 @@ def worker_section(budget: int) -> Section:
             rows.append(
                 (label, name, f"{timing.rate:,.0f}", f"{timing.seconds:.1f}", f"{timing.rate / base.rate:.2f}x", same)
             )
+        both = side_by_side(task, faults, budget)
+        rows.append((label, "2 runs at once, 1 process each", f"{both.rate:,.0f}", f"{both.seconds:.1f}",
+                     f"{both.rate / base.rate:.2f}x", "-"))
     note = (
         f"One default `evobt learn --task T --faults F --seed 1 --episode-budget {budget}` run per row, made in "
         "this process one after another; episodes/s is every episode the run scored (its final 1000 fresh ones "
         "included) over its wall time, start-up of the workers or of Ray included. `same run`: the same tree and "
-        "the same episodes as on one process."
+        "the same episodes as on one process. The last row of a task runs the 1-process run twice at once, in two "
+        "processes of their own: the most that splitting one run in two could give on this machine."
     )
     return Section(
         "One run on many workers",
