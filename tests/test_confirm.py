@@ -16,11 +16,12 @@ import pytest
 
 from evobt.errors import EvobtError
 from evobt.gp.config import make_config
+from evobt.gp.racing.neighbours import neighbours
 from evobt.gp.structure import StructureChecker
 from evobt.learn import learn
 from evobt.learn.confirm import confirm_in_detail
 from evobt.learn.detailed_play import CHUNK, Confirmer, levels_checked, successes_needed
-from evobt.learn.repair import ranked_edits
+from evobt.learn.repair import distinct, ranked_edits, screen
 from evobt.rng import RandomStream
 from evobt.tasks.base import EpisodeOutcome
 from evobt.tasks.pickplace.task import PickPlaceTask
@@ -178,3 +179,17 @@ def test_a_detailed_task_that_cannot_play_the_run_s_trees_is_one_line(tmp_path: 
     assert code == 2 and "task 'bricks' cannot play the leaves" in err and len(err.splitlines()) == 1
     with pytest.raises(EvobtError, match="confirm_in_slack=1.5 is outside"):
         make_config({"confirm_in": "mujoco", "confirm_in_slack": 1.5})
+
+
+def test_of_candidates_that_behave_alike_only_the_first_is_played() -> None:
+    config, task, checker = confirming()
+    confirmer = Confirmer(config, task, "auto", lambda text: None)
+    try:
+        options = [option for option in neighbours(FIG1, task.pools[config.pool].leaves) if checker.is_valid(option)]
+        groups: dict[object, list[tuple[str, ...]]] = {}
+        for one in screen(confirmer, [FIG1, *options]):
+            groups.setdefault(one.behaviour, []).append(one.tree)
+        first, second = next(trees for trees in groups.values() if len(trees) > 1 and FIG1 not in trees)[:2]
+        assert distinct(confirmer, [FIG1, first, second, FIG1]) == [FIG1, first]
+    finally:
+        confirmer.close()

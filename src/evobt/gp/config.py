@@ -105,7 +105,7 @@ class LearnConfig:
     confirm_in: str = ""
     confirm_in_episodes: int = 20
     confirm_in_slack: float = 0.1
-    confirm_in_candidates: int = 5
+    confirm_in_candidates: int = 10
     # when no candidate holds, a local search repairs the best one, within this many detailed episodes
     confirm_in_repair_episodes: int = 320
     # the reported tree is tidied (evobt.gp.racing.tidy): every edit that only takes away is

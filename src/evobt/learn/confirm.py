@@ -4,7 +4,9 @@ The state machine is fast because it leaves things out; a detailed simulator (Mu
 ``confirm_in = "mujoco"``) shows what it left out, such as a second ``localise`` whose
 turn of the base sweeps the cubes off the goal while the arm is stretched over it. So
 the run's final candidates, best in the state machine first (the reported tree, then the
-final selection's runners-up), are played there too:
+final selection's runners-up, which include each island's best), are played there too,
+``confirm_in_candidates`` of them that behave differently (of candidates whose screening
+episodes in the state machine come out exactly alike, only the first is played):
 
 - each on :data:`MACHINE_EPISODES` state-machine episodes and on up to
   ``confirm_in_episodes`` episodes of the detailed simulator at each level checked:
@@ -37,7 +39,7 @@ from evobt.genome.tokens import Tree
 from evobt.gp.config import LearnConfig
 from evobt.gp.structure import StructureChecker
 from evobt.learn.detailed_play import Checked, Confirmer
-from evobt.learn.repair import repair
+from evobt.learn.repair import distinct, repair
 from evobt.tasks.base import Task
 
 
@@ -79,7 +81,7 @@ def confirm_in_detail(
     confirmer = Confirmer(config, machine, engine, tell)
     tried: list[Checked] = []
     try:
-        for number, tree in enumerate(candidates[: config.confirm_in_candidates], start=1):
+        for number, tree in enumerate(distinct(confirmer, candidates)[: config.confirm_in_candidates], start=1):
             checked = confirmer.check(tree, f"candidate {number}")
             tried.append(checked)
             if checked.holds(confirmer.slack):

@@ -27,6 +27,7 @@ the search ends when ``confirm_in_repair_episodes`` detailed episodes are spent.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 from evobt.genome.tokens import Tree
 from evobt.gp.racing.neighbours import neighbours
@@ -81,33 +82,54 @@ def ranked_edits(
     episodes, that keep its success there within the slack; removals and other edits in
     turn, each best first."""
     options = [option for option in neighbours(tree, leaves) if option not in seen and checker.is_valid(option)]
-    seed = mix64(confirmer.config.seed ^ REPAIR_SALT) >> 1
-    score = confirmer.machine_scorer(confirmer.config.faults, seed)
-    everyone = [tree, *options]
-    fitness, done = score([one for one in everyone for _ in range(REPAIR_SCREEN)],
-                          list(range(REPAIR_SCREEN)) * len(everyone))
-    confirmer.machine_episodes += len(everyone) * REPAIR_SCREEN
-    first = slice(0, REPAIR_SCREEN)
-    floor = sum(done[first]) - confirmer.slack * REPAIR_SCREEN
-    behaviours: dict[tuple[tuple[float, ...], tuple[bool, ...]], int] = {(tuple(fitness[first]), tuple(done[first])): 0}
-    means: dict[int, float] = {}
-    for index in range(1, len(everyone)):
-        part = slice(index * REPAIR_SCREEN, (index + 1) * REPAIR_SCREEN)
-        if sum(done[part]) < floor:
-            continue
-        key = (tuple(fitness[part]), tuple(done[part]))
-        mean = math.fsum(fitness[part]) / REPAIR_SCREEN
-        alike = behaviours.get(key)
-        if alike == 0 or (alike is not None and means[alike] >= mean):
-            continue
-        if alike is not None:
-            del means[alike]
-        behaviours[key] = index
-        means[index] = mean
-    ranked = sorted(means, key=lambda index: -means[index])
+    screened = screen(confirmer, [tree, *options])
+    floor = screened[0].successes - confirmer.slack * REPAIR_SCREEN
+    best: dict[Behaviour, Screened] = {screened[0].behaviour: screened[0]}
+    for one in screened[1:]:
+        alike = best.get(one.behaviour)
+        if one.successes >= floor and (alike is None or alike.tree != tree and one.mean > alike.mean):
+            best[one.behaviour] = one
+    ranked = sorted((one for one in best.values() if one.tree != tree), key=lambda one: -one.mean)
     shorter = set(removals(tree))
-    removed = [everyone[index] for index in ranked if everyone[index] in shorter]
-    edited = [everyone[index] for index in ranked if everyone[index] not in shorter]
+    removed = [one.tree for one in ranked if one.tree in shorter]
+    edited = [one.tree for one in ranked if one.tree not in shorter]
     turns = [option for pair in zip(removed, edited, strict=False) for option in pair]
     longest = removed if len(removed) > len(edited) else edited
     return turns + longest[len(turns) // 2 :]
+
+
+def distinct(confirmer: Confirmer, trees: list[Tree]) -> list[Tree]:
+    """``trees`` in their order, less each one whose screening episodes come out exactly as
+    an earlier one's: the final candidates are often copies of one behaviour, and where one
+    fails in the detailed simulator its copies fail alike."""
+    kept: dict[Behaviour, Tree] = {}
+    for one in screen(confirmer, trees):
+        kept.setdefault(one.behaviour, one.tree)
+    return list(kept.values())
+
+
+Behaviour = tuple[tuple[float, ...], tuple[bool, ...]]
+
+
+@dataclass(frozen=True)
+class Screened:
+    """A tree on the screening episodes: what it did, episode by episode, and how well."""
+
+    tree: Tree
+    behaviour: Behaviour
+    mean: float
+    successes: int
+
+
+def screen(confirmer: Confirmer, trees: list[Tree]) -> list[Screened]:
+    """``trees`` on :data:`REPAIR_SCREEN` common state-machine episodes at the run's level."""
+    seed = mix64(confirmer.config.seed ^ REPAIR_SALT) >> 1
+    score = confirmer.machine_scorer(confirmer.config.faults, seed)
+    fitness, done = score([one for one in trees for _ in range(REPAIR_SCREEN)], list(range(REPAIR_SCREEN)) * len(trees))
+    confirmer.machine_episodes += len(trees) * REPAIR_SCREEN
+    found = []
+    for index, tree in enumerate(trees):
+        part = slice(index * REPAIR_SCREEN, (index + 1) * REPAIR_SCREEN)
+        values, completed = tuple(fitness[part]), tuple(done[part])
+        found.append(Screened(tree, (values, completed), math.fsum(values) / REPAIR_SCREEN, sum(completed)))
+    return found
