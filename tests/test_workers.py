@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 from evobt.errors import EvobtError
-from evobt.evaluate.jobs import cut
+from evobt.evaluate.jobs import deal
 from evobt.evaluate.workers import WorkerScorer, make_run_scorer
 from evobt.gp.config import EXECUTION_FIELDS, make_config
 from evobt.learn import learn
@@ -84,12 +84,13 @@ def wait_for_generations(folder: Path, rows: int, process: subprocess.Popen[str]
     raise AssertionError(f"the run did not reach generation {rows}")
 
 
-def test_a_batch_is_cut_into_pieces_in_order() -> None:
-    assert cut(100, 8) == [(0, 16), (16, 33), (33, 50), (50, 66), (66, 83), (83, 100)]
-    assert cut(10, 8) == [(0, 10)]
-    pieces = cut(1000, 7)
-    assert pieces[0][0] == 0 and pieces[-1][1] == 1000
-    assert all(a[1] == b[0] for a, b in zip(pieces, pieces[1:], strict=False))
+def test_a_batch_is_dealt_into_shares_that_cover_it_once() -> None:
+    assert deal(100, 8) == [range(k, 100, 6) for k in range(6)]  # at least 16 requests a share
+    assert deal(10, 8) == [range(0, 10, 1)]
+    assert deal(5, 8, smallest=1) == [range(k, 5, 5) for k in range(5)]
+    shares = deal(1000, 7)
+    assert sorted(k for share in shares for k in share) == list(range(1000))
+    assert max(map(len, shares)) - min(map(len, shares)) <= 1
 
 
 def test_two_workers_give_the_run_of_one_process(one_process: Path, tmp_path: Path) -> None:

@@ -74,29 +74,46 @@ def side_by_side(task: str, faults: str, budget: int) -> RunTiming:
     return RunTiming(first.episodes + second.episodes, seconds, first.tree)
 
 
-def worker_section(budget: int) -> Section:
+REPEATS = 3
+"""Each row's runs; the table gives the median wall time (the machine is noisy)."""
+CEILING = "2 runs at once, 1 process each"
+
+
+def _median(timings: list[RunTiming]) -> RunTiming:
+    return sorted(timings, key=lambda timing: timing.seconds)[len(timings) // 2]
+
+
+def worker_section(budget: int, repeats: int = REPEATS) -> Section:
     rows: list[tuple[str, ...]] = []
     for task, faults, label in TASKS:
-        timings = {name: timed_run(task, faults, budget, values) for name, values in SETUPS}
-        base = timings["1 process"]
-        assert base is not None
-        for name, timing in timings.items():
-            if timing is None:
+        made: dict[str, list[RunTiming | None]] = {name: [] for name, _ in (*SETUPS, (CEILING, None))}
+        for _ in range(repeats):  # setups in turn, so that a noisy minute does not fall on one of them
+            for name, values in SETUPS:
+                made[name].append(timed_run(task, faults, budget, values))
+            made[CEILING].append(side_by_side(task, faults, budget))
+        base_runs = [timing for timing in made["1 process"] if timing is not None]
+        base = _median(base_runs)
+        for name, timings in made.items():
+            found = [timing for timing in timings if timing is not None]
+            if not found:
                 rows.append((label, name, "Ray not installed", "", "", ""))
                 continue
-            same = "yes" if timing.tree == base.tree and timing.episodes == base.episodes else "NO"
+            timing = _median(found)
+            if name == CEILING:
+                same = "-"
+            else:
+                alike = all(one.tree == base.tree and one.episodes == base.episodes for one in found)
+                same = "yes" if alike else "NO"
             rows.append(
                 (label, name, f"{timing.rate:,.0f}", f"{timing.seconds:.1f}", f"{timing.rate / base.rate:.2f}x", same)
             )
-        both = side_by_side(task, faults, budget)
-        rows.append((label, "2 runs at once, 1 process each", f"{both.rate:,.0f}", f"{both.seconds:.1f}",
-                     f"{both.rate / base.rate:.2f}x", "-"))
     note = (
         f"One default `evobt learn --task T --faults F --seed 1 --episode-budget {budget}` run per row, made in "
-        "this process one after another; episodes/s is every episode the run scored (its final 1000 fresh ones "
-        "included) over its wall time, start-up of the workers or of Ray included. `same run`: the same tree and "
-        "the same episodes as on one process. The last row of a task runs the 1-process run twice at once, in two "
-        "processes of their own: the most that splitting one run in two could give on this machine."
+        f"this process, each row {repeats} times, the rows in turn; wall time is the median of a row's runs, and "
+        "episodes/s every episode the run scored (its final 1000 fresh ones included) over it, start-up of the "
+        "workers or of Ray included. `same run`: the same tree and the same episodes as on one process, every "
+        f"time. `{CEILING}`: the 1-process run twice at once, in two processes of their own (its episodes/s counts "
+        "both): the most that splitting one run in two could give on this machine."
     )
     return Section(
         "One run on many workers",

@@ -83,9 +83,13 @@ class Pool(Protocol):
     def report(self) -> dict[str, Any]: ...
 
 
-def cut(count: int, pieces: int, smallest: int = MIN_PIECE) -> list[tuple[int, int]]:
-    """``pieces`` ranges of nearly equal size covering ``range(count)``, in order, each of at
-    least ``smallest`` requests where there are enough."""
+def deal(count: int, pieces: int, smallest: int = MIN_PIECE) -> list[range]:
+    """The indices ``range(count)`` dealt into ``pieces`` shares like cards (share ``j``
+    holds ``j``, ``j + pieces``, ...), each of at least ``smallest`` requests where there
+    are enough.
+
+    Dealt rather than cut into runs of neighbours, because a batch holds each tree's
+    episodes side by side: a run of neighbours may be all of the costliest trees and keep
+    the other workers waiting, a dealt share holds a little of every tree."""
     pieces = max(1, min(pieces, count // smallest or 1))
-    bounds = [count * k // pieces for k in range(pieces + 1)]
-    return list(zip(bounds[:-1], bounds[1:], strict=True))
+    return [range(first, count, pieces) for first in range(pieces)]

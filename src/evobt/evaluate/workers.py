@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from evobt.errors import EvobtError
-from evobt.evaluate.jobs import MIN_PIECE, Pool, ScoringJob, Stream, cut
+from evobt.evaluate.jobs import MIN_PIECE, Pool, ScoringJob, Stream, deal
 from evobt.evaluate.scoring import make_task_scorer
 from evobt.genome.tokens import Tree
 from evobt.gp.cache import BatchScorer
@@ -47,7 +47,7 @@ a local instance starting as well)."""
 EXPENSIVE_EPISODE_S = 0.001
 """An episode that takes longer (or whose cost is not known yet) may travel alone in a piece."""
 PIECES_PER_WORKER = 4
-"""Pieces a batch is cut into per worker, so that a slow piece does not keep the others idle."""
+"""Pieces a batch is dealt into per worker, so that a slow piece does not keep the others idle."""
 
 
 def available_cores() -> int:
@@ -139,15 +139,16 @@ class WorkerScorer:
         pool = self.pool
         pool.start()  # a cluster's size is known once joined
         cheap = 0 < self.seconds_per_episode < EXPENSIVE_EPISODE_S
-        ranges = cut(count, pool.size * PIECES_PER_WORKER, MIN_PIECE if cheap else 1)
-        results = pool.score(self.stream, [(genomes[a:b], episodes[a:b]) for a, b in ranges])
+        shares = deal(count, pool.size * PIECES_PER_WORKER, MIN_PIECE if cheap else 1)
+        pieces = [([genomes[k] for k in share], [episodes[k] for k in share]) for share in shares]
+        results = pool.score(self.stream, pieces)
         self._learn((time.perf_counter() - started) * pool.size / max(count, 1))
         self.sent_batches += 1
-        fitness: list[float] = []
-        completed: list[bool] = []
-        for values, done in results:
-            fitness.extend(values)
-            completed.extend(done)
+        fitness: list[float] = [0.0] * count
+        completed: list[bool] = [False] * count
+        for share, (values, done) in zip(shares, results, strict=True):
+            fitness[share.start :: share.step] = values
+            completed[share.start :: share.step] = done
         return fitness, completed
 
     def _learn(self, seconds: float) -> None:
