@@ -38,7 +38,7 @@ from evobt.gp.config import EXECUTORS, LearnConfig
 from evobt.tasks.base import Task
 from evobt.tasks.registry import scenario_options
 
-MIN_PARALLEL_SECONDS = 0.02
+MIN_PARALLEL_SECONDS = 0.005
 """A batch goes to the workers only when one process would take longer than this."""
 START_WORTH_SECONDS = {"local": 1.0, "ray": 5.0}
 """Workers not started yet start only for a batch that one process would take longer than
