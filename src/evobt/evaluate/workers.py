@@ -47,11 +47,7 @@ a local instance starting as well)."""
 EXPENSIVE_EPISODE_S = 0.001
 """An episode that takes longer (or whose cost is not known yet) may travel alone in a piece."""
 PIECES_PER_WORKER = 4
-"""Pieces a batch of dear episodes is dealt into per worker, so that a slow piece (a long
-physics episode) does not keep the others idle. Cheap episodes go one piece per worker:
-a dealt share holds a little of every tree, so the shares cost alike, and each piece
-more is a round trip (a batch of 1 000 cheap episodes on 2 workers: 13 ms in one piece
-each, 15.5 ms in four, 18.6 ms at home)."""
+"""Pieces a batch is dealt into per worker, so that a slow piece does not keep the others idle."""
 
 
 def available_cores() -> int:
@@ -143,7 +139,7 @@ class WorkerScorer:
         pool = self.pool
         pool.start()  # a cluster's size is known once joined
         cheap = 0 < self.seconds_per_episode < EXPENSIVE_EPISODE_S
-        shares = deal(count, pool.size * (1 if cheap else PIECES_PER_WORKER), MIN_PIECE if cheap else 1)
+        shares = deal(count, pool.size * PIECES_PER_WORKER, MIN_PIECE if cheap else 1)
         pieces = [([genomes[k] for k in share], [episodes[k] for k in share]) for share in shares]
         results = pool.score(self.stream, pieces)
         self._learn((time.perf_counter() - started) * pool.size / max(count, 1))
