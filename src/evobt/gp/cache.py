@@ -36,6 +36,17 @@ from evobt.stats import Z95
 BatchScorer = Callable[[Sequence[Tree], Sequence[int]], tuple[Sequence[float], Sequence[bool]]]
 
 
+def on_common_episodes(
+    scorer: BatchScorer, trees: Sequence[Tree], episodes: Sequence[int]
+) -> list[tuple[list[float], list[bool]]]:
+    """Each tree's fitness and completion on the same ``episodes``, in one batch."""
+    count = len(episodes)
+    fitness, completed = scorer([tree for tree in trees for _ in range(count)], list(episodes) * len(trees))
+    return [
+        (list(fitness[k : k + count]), list(completed[k : k + count])) for k in range(0, len(trees) * count, count)
+    ]
+
+
 ENTRIES_KEPT = 1_500_000
 """Entries a run keeps before it forgets those of genomes that left its search (about 600 MB):
 more than a default run of 5 million episodes (about 650 000 genomes) holds, so it never

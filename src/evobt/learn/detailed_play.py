@@ -93,8 +93,7 @@ class Checked:
             "given_up": self.given_up,
             "levels": {
                 level: {"state_machine": self.machine[level].as_dict(), "detailed": self.detailed[level].as_dict()}
-                for level in self.machine
-                if level in self.detailed
+                for level in self.detailed
             },
         }
 
@@ -135,10 +134,12 @@ class Confirmer:
         size = config.workers or available_cores()
         job = ScoringJob.of(self.detailed, config.confirm_in, "auto", scenario_options(config.scenario, config.delta))
         self.workers = Workers(job, max(size, 1), config.executor, config.ray_address)
+        self._detailed_scorers = {level: self._detailed_scorer(level) for level in self.levels}
         self.detailed_episodes = 0
         self.machine_episodes = 0
 
     def _detailed_scorer(self, level: str) -> BatchScorer:
+        """One level's detailed episodes, on the workers (which start only when first sent to)."""
         local = make_task_scorer(self.detailed, level, self.seed)
         if self.workers.size < 2 and self.workers.executor == "local":
             return local
@@ -172,7 +173,7 @@ class Confirmer:
                 episodes = range(side.episodes, min(side.episodes + CHUNK, count))
                 self.tell(f"confirming in {self.config.confirm_in}: {what}, episodes "
                           f"{episodes.start + 1}-{episodes.stop} of {count} at {level}")
-                _, done = self._detailed_scorer(level)([checked.tree] * len(episodes), episodes)
+                _, done = self._detailed_scorers[level]([checked.tree] * len(episodes), episodes)
                 side.successes += sum(done)
                 side.episodes = episodes.stop
                 self.detailed_episodes += len(episodes)

@@ -30,6 +30,7 @@ import math
 from dataclasses import dataclass
 
 from evobt.genome.tokens import Tree
+from evobt.gp.cache import on_common_episodes
 from evobt.gp.racing.neighbours import neighbours
 from evobt.gp.racing.simplify import removals
 from evobt.gp.structure import StructureChecker
@@ -125,11 +126,9 @@ def screen(confirmer: Confirmer, trees: list[Tree]) -> list[Screened]:
     """``trees`` on :data:`REPAIR_SCREEN` common state-machine episodes at the run's level."""
     seed = mix64(confirmer.config.seed ^ REPAIR_SALT) >> 1
     score = confirmer.machine_scorer(confirmer.config.faults, seed)
-    fitness, done = score([one for one in trees for _ in range(REPAIR_SCREEN)], list(range(REPAIR_SCREEN)) * len(trees))
+    played = on_common_episodes(score, trees, range(REPAIR_SCREEN))
     confirmer.machine_episodes += len(trees) * REPAIR_SCREEN
-    found = []
-    for index, tree in enumerate(trees):
-        part = slice(index * REPAIR_SCREEN, (index + 1) * REPAIR_SCREEN)
-        values, completed = tuple(fitness[part]), tuple(done[part])
-        found.append(Screened(tree, (values, completed), math.fsum(values) / REPAIR_SCREEN, sum(completed)))
-    return found
+    return [
+        Screened(tree, (tuple(values), tuple(completed)), math.fsum(values) / REPAIR_SCREEN, sum(completed))
+        for tree, (values, completed) in zip(trees, played, strict=True)
+    ]

@@ -24,7 +24,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import replace
 
 from evobt.genome.tokens import Tree, tree_length
-from evobt.gp.cache import BatchScorer
+from evobt.gp.cache import BatchScorer, on_common_episodes
 from evobt.gp.config import LearnConfig
 from evobt.gp.paper.selection import elites
 from evobt.gp.racing.polish import polish
@@ -79,11 +79,7 @@ class FinalChoice:
 
     def score_on(self, trees: Sequence[Tree], base: int, count: int) -> list[tuple[list[float], list[bool]]]:
         """Each tree on the same ``count`` episodes from index ``base``."""
-        episodes = [base + k for k in range(count)]
-        fitness, completed = self.scorer([tree for tree in trees for _ in range(count)], episodes * len(trees))
-        return [
-            (list(fitness[k : k + count]), list(completed[k : k + count])) for k in range(0, len(trees) * count, count)
-        ]
+        return on_common_episodes(self.scorer, trees, range(base, base + count))
 
     def _means(self, trees: Sequence[Tree], base: int, count: int) -> list[float]:
         return [math.fsum(values) / count for values, _ in self.score_on(trees, base, count)]
