@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from evobt.errors import EvobtError
@@ -67,6 +67,7 @@ CONFIG_KEYS = st.sampled_from(
 
 @settings(max_examples=300, deadline=None)
 @given(st.dictionaries(CONFIG_KEYS, CONFIG_VALUES, max_size=4))
+@example({"scenario": [], "faults": 0, "task": "0"})  # a list is no scenario, for a task by name too
 def test_random_configurations_are_accepted_or_refused_in_words(values: dict) -> None:
     try:
         make_config(values)

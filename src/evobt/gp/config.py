@@ -152,8 +152,9 @@ class LearnConfig:
 
     def load_task(self) -> Task:
         """The task object this configuration learns for."""
+        _check_scenario(self.scenario, self.delta)
         if self.task == "pickplace":
-            return _pickplace(self.scenario, self.delta)
+            return PickPlaceTask(self.scenario, float(self.delta))
         return _load(self.task, **scenario_options(self.scenario, self.delta))
 
     @property
@@ -227,12 +228,13 @@ _PROBABILITIES = (
 )
 
 
-def _pickplace(scenario: object, delta: object) -> Task:
+def _check_scenario(scenario: object, delta: object) -> None:
+    """The scenario and delta of any task, checked before a task is made of them (a task
+    made by name is cached by its options, which must therefore be plain values)."""
     if isinstance(scenario, bool) or scenario not in (1, 2, 3):
         raise EvobtError(f"scenario must be 1, 2 or 3, not {scenario!r}")
     if isinstance(delta, bool) or not isinstance(delta, (int, float)) or not math.isfinite(delta) or delta < 0:
         raise EvobtError(f"delta must be a finite number >= 0, not {delta!r}")
-    return PickPlaceTask(scenario, float(delta))
 
 
 @functools.cache
