@@ -107,7 +107,7 @@ def test_a_worker_killed_mid_run_is_replaced_and_the_run_is_unchanged(one_proces
     process = evobt_learn(folder, "--workers", "2")
     wait_for_generations(folder, 3, process)
     workers = workers_of(process.pid)
-    assert len(workers) == 2
+    assert len(workers) == 1  # two workers: the run's own process and one helper
     os.kill(workers[0], signal.SIGKILL)
     _, stderr = process.communicate(timeout=180)
     assert process.returncode == 0, stderr
@@ -123,7 +123,7 @@ def test_ctrl_c_stops_every_worker_and_resume_continues_exactly(one_process: Pat
     os.killpg(process.pid, signal.SIGINT)  # as a terminal does: the whole process group
     _, stderr = process.communicate(timeout=120)
     assert process.returncode == 130 and "Traceback" not in stderr, stderr
-    assert len(workers) == 2 and not any(Path(f"/proc/{pid}").exists() for pid in workers)
+    assert len(workers) == 1 and not any(Path(f"/proc/{pid}").exists() for pid in workers)
     assert json.loads((folder / "meta.json").read_text())["status"] == "interrupted"
     resumed = subprocess.run(
         [sys.executable, "-m", "evobt", "learn", "--resume", str(folder), "--quiet", "--workers", "1"],
@@ -225,3 +225,50 @@ def test_workers_that_cannot_start_when_a_batch_calls_for_them_leave_the_batch_a
     assert scorer(trees, list(range(40))) == tuple(map(list, local(trees, list(range(40)))))
     assert "cannot be loaded in a worker process" in scorer.report()["unusable"]
     assert scorer.home_batches == 1 and scorer.sent_batches == 0
+
+
+DYING_ONCE = """
+import os
+from pathlib import Path
+from evobt.tasks.bricks import BricksTask
+
+class DiesOnce(BricksTask):
+    '''Kills the first helper process that scores an episode (the marker file says it has happened).'''
+
+    def __init__(self, marker, parent):
+        super().__init__()
+        self.marker, self.parent = marker, parent
+
+    def score_episode(self, tree, faults, stream):
+        if os.getpid() != self.parent and not Path(self.marker).exists():
+            Path(self.marker).touch()
+            os._exit(9)
+        return super().score_episode(tree, faults, stream)
+"""
+
+
+def test_a_helper_that_dies_holding_two_pieces_has_both_scored_again(tmp_path: Path) -> None:
+    (tmp_path / "dying_task.py").write_text(textwrap.dedent(DYING_ONCE))
+    sys.path.insert(0, str(tmp_path))
+    try:
+        from dying_task import DiesOnce  # type: ignore[import-not-found]
+
+        from evobt.evaluate.jobs import ScoringJob
+        from evobt.evaluate.local_pool import LocalPool
+        from evobt.evaluate.scoring import make_task_scorer
+        from evobt.tasks.bricks import SOLVED_TREE
+
+        task = DiesOnce(str(tmp_path / "died"), os.getpid())
+        pool = LocalPool(ScoringJob.of(task, "dying_task:DiesOnce", "auto"), 2)
+        home = make_task_scorer(task, "noisy", 4)
+        trees = [("pick_blue",), ("pick_red",), tuple(SOLVED_TREE.split())]
+        pieces = [([tree] * 20, list(range(20 * k, 20 * k + 20))) for k, tree in enumerate(trees * 3)]
+        try:
+            results = pool.score(("noisy", 4), pieces, home)
+        finally:
+            pool.close()
+        assert (tmp_path / "died").exists() and pool.restarts == 1
+        assert results == [tuple(map(list, home(*piece))) for piece in pieces]
+        assert 0 < pool.pieces_at_home < len(pieces)
+    finally:
+        sys.path.remove(str(tmp_path))

@@ -66,7 +66,8 @@ Result = tuple[list[float], list[bool]]
 
 
 class Pool(Protocol):
-    """Workers that score pieces; results come back in the order of the pieces."""
+    """Workers that score pieces; results come back in the order of the pieces. A pool
+    may also score pieces with ``home``, the run's own scorer of the stream, while it waits."""
 
     size: int
     restarts: int
@@ -76,7 +77,7 @@ class Pool(Protocol):
 
     def start(self) -> None: ...
 
-    def score(self, stream: Stream, pieces: list[Piece]) -> list[Result]: ...
+    def score(self, stream: Stream, pieces: list[Piece], home: BatchScorer | None = None) -> list[Result]: ...
 
     def close(self) -> None: ...
 

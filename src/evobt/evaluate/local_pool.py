@@ -1,15 +1,19 @@
 """Worker processes on this machine, for :class:`evobt.evaluate.workers.WorkerScorer`.
 
-Each worker is a process started with ``spawn`` (a fresh interpreter, so no lock or
-thread of the run is copied into it) that loads the task once and then scores pieces
-sent over a pipe, one at a time. Pieces go to whichever worker is free, so a slow piece
-does not hold up the rest.
+A pool of ``size`` workers is the run's own process and ``size - 1`` helper processes:
+the run's process would otherwise only wait while its batch is scored, and what it
+scores itself is never sent (on a machine of two cores, one run on two workers is this
+process and one helper). Each helper is a process started with ``spawn`` (a fresh
+interpreter, so no lock or thread of the run is copied into it) that loads the task
+once and then scores pieces sent over a pipe, one at a time. Pieces go to whichever
+helper is free, and the run's process takes the others one by one from the end of the
+batch, so a slow piece does not hold up the rest.
 
-- A worker that dies (killed, out of memory) is replaced, and its piece is scored again
+- A helper that dies (killed, out of memory) is replaced, and its piece is scored again
   by the new one; a piece that has killed :data:`MAX_DEATHS` workers stops the run with
   one line.
-- Workers ignore SIGINT: Ctrl-C at a terminal reaches the whole process group, and the
-  run (which defers it to the end of a generation) still needs its workers to finish
+- Helpers ignore SIGINT: Ctrl-C at a terminal reaches the whole process group, and the
+  run (which defers it to the end of a generation) still needs its helpers to finish
   that generation. They end with the run's process, even when it is killed (Linux), and
   when it closes the pool.
 """
@@ -38,6 +42,8 @@ MAX_DEATHS = 3
 """Workers a piece may kill before the run gives up on it."""
 START_TIMEOUT_S = 300.0
 """How long a new worker may take to load the task."""
+QUEUED_PIECES = 2
+"""Pieces a helper holds at once: the one it scores and the next."""
 PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
 
 
@@ -117,12 +123,14 @@ class _Worker:
 
 
 class LocalPool:
-    """``size`` worker processes for one scoring job, started by :meth:`start`."""
+    """``size`` workers for one scoring job: this process and ``size - 1`` helper processes,
+    started by :meth:`start`."""
 
     def __init__(self, job: ScoringJob, size: int) -> None:
         self.job = job
         self.size = size
         self.restarts = 0
+        self.pieces_at_home = 0
         self._job_bytes = pickle.dumps(job)
         self._context = multiprocessing.get_context("spawn")
         self._workers: list[_Worker] = []
@@ -132,10 +140,10 @@ class LocalPool:
         return bool(self._workers)
 
     def start(self) -> None:
-        """Start every worker and wait until each has loaded the task (refused in one line if it cannot)."""
+        """Start every helper and wait until each has loaded the task (refused in one line if it cannot)."""
         if self._workers:
             return
-        starting = [self._spawn() for _ in range(self.size)]
+        starting = [self._spawn() for _ in range(max(self.size - 1, 1))]
         try:
             for worker in starting:
                 self._await_ready(worker)
@@ -174,59 +182,17 @@ class LocalPool:
     def pids(self) -> list[int]:
         return [worker.process.pid for worker in self._workers if worker.process.pid is not None]
 
-    def score(self, stream: Stream, pieces: list[Piece]) -> list[Result]:
-        """Each piece's results, in order; a worker that dies is replaced and its piece redone."""
+    def score(self, stream: Stream, pieces: list[Piece], home: BatchScorer | None = None) -> list[Result]:
+        """Each piece's results, in order; ``home`` (this process's scorer of ``stream``)
+        scores pieces while the helpers do. A helper that dies is replaced and its piece redone."""
         self.start()
         try:
-            return self._score(stream, pieces)
+            return _Batch(self, stream, pieces, home if self.size > 1 else None).score()
         except BaseException:
             self.close()  # pieces still under way would answer the next batch
             raise
 
-    def _score(self, stream: Stream, pieces: list[Piece]) -> list[Result]:
-        waiting = deque(range(len(pieces)))
-        results: list[Result | None] = [None] * len(pieces)
-        deaths = [0] * len(pieces)
-        idle = list(self._workers)
-        busy: dict[_Worker, int] = {}
-        while waiting or busy:
-            while idle and waiting:
-                worker, index = idle.pop(), waiting.popleft()
-                genomes, episodes = pieces[index]
-                busy[worker] = index
-                with contextlib.suppress(OSError):  # a dead worker shows on its sentinel below
-                    worker.connection.send((index, stream, list(genomes), list(episodes)))
-            signalled = set(wait([item for worker in busy for item in (worker.connection, worker.process.sentinel)]))
-            for worker in [worker for worker in busy if {worker.connection, worker.process.sentinel} & signalled]:
-                message = self._receive(worker)
-                index = busy.pop(worker)
-                if message is None:
-                    deaths[index] += 1
-                    if deaths[index] >= MAX_DEATHS:
-                        raise EvobtError(
-                            f"worker processes died {deaths[index]} times scoring the same episodes "
-                            f"(last exit code {worker.process.exitcode})"
-                        )
-                    waiting.appendleft(index)
-                    idle.append(self._replace(worker))
-                elif message[0] == "failed":
-                    raise EvobtError(f"task {self.job.task_name!r} failed in a worker process: {message[2]}")
-                else:
-                    results[index] = (message[2], message[3])
-                    idle.append(worker)
-        return [result for result in results if result is not None]
-
-    @staticmethod
-    def _receive(worker: _Worker) -> Any:
-        """The worker's answer, or None if it died without one."""
-        try:
-            if worker.connection.poll():
-                return worker.connection.recv()
-        except (EOFError, OSError):
-            pass
-        return None
-
-    def _replace(self, dead: _Worker) -> _Worker:
+    def replace(self, dead: _Worker) -> _Worker:
         dead.process.join(timeout=5)
         dead.connection.close()
         fresh = self._spawn()
@@ -241,5 +207,94 @@ class LocalPool:
             worker.stop()
 
     def report(self) -> dict[str, Any]:
-        return {"executor": "local", "workers": self.size, "worker_restarts": self.restarts}
+        return {
+            "executor": "local", "workers": self.size, "worker_restarts": self.restarts,
+            "pieces_in_run_process": self.pieces_at_home,
+        }
 
+
+class _Batch:
+    """One batch's pieces under way: helpers take them from the front, the run's own
+    process from the back. Each helper holds :data:`QUEUED_PIECES` pieces, so that it
+    starts its next piece at once rather than waiting for this process to hand it one
+    between two pieces of its own."""
+
+    def __init__(self, pool: LocalPool, stream: Stream, pieces: list[Piece], home: BatchScorer | None) -> None:
+        self.pool, self.stream, self.pieces, self.home = pool, stream, pieces, home
+        self.waiting = deque(range(len(pieces)))
+        self.results: list[Result | None] = [None] * len(pieces)
+        self.deaths = [0] * len(pieces)
+        self.queued: dict[_Worker, deque[int]] = {worker: deque() for worker in pool._workers}
+
+    def score(self) -> list[Result]:
+        while self.waiting or any(self.queued.values()):
+            self._hand_out()
+            if self.waiting and self.home is not None:
+                self._score_at_home(self.waiting.pop(), self.home)
+                self._collect(timeout=0)
+            else:
+                self._collect(timeout=None)
+        return [result for result in self.results if result is not None]
+
+    def _score_at_home(self, index: int, home: BatchScorer) -> None:
+        try:
+            fitness, completed = home(*self.pieces[index])
+        except Exception as exc:  # said as a helper says it: the run's process is one of the workers
+            raise self._failed(_one_line(exc)) from None
+        self.results[index] = (list(fitness), list(completed))
+        self.pool.pieces_at_home += 1
+
+    def _failed(self, why: str) -> EvobtError:
+        return EvobtError(f"task {self.pool.job.task_name!r} failed in a worker process: {why}")
+
+    def _hand_out(self) -> None:
+        for worker, queue in self.queued.items():
+            while self.waiting and (not queue or len(queue) < QUEUED_PIECES and len(self.waiting) > 2):
+                index = self.waiting.popleft()
+                genomes, episodes = self.pieces[index]
+                queue.append(index)
+                with contextlib.suppress(OSError):  # a dead worker shows on its sentinel below
+                    worker.connection.send((index, self.stream, list(genomes), list(episodes)))
+
+    def _collect(self, timeout: float | None) -> None:
+        """Take the answers of helpers that have one (waiting up to ``timeout`` s for the first)."""
+        busy = [worker for worker, queue in self.queued.items() if queue]
+        if not busy:
+            return
+        watched = [item for worker in busy for item in (worker.connection, worker.process.sentinel)]
+        signalled = set(wait(watched, timeout=timeout))
+        for worker in [worker for worker in busy if {worker.connection, worker.process.sentinel} & signalled]:
+            while self.queued.get(worker):
+                message = _receive(worker)
+                if message is None:
+                    if worker.process.is_alive():  # no answer yet; the next is still being scored
+                        break
+                    self._redo(worker)
+                    break
+                if message[0] == "failed":
+                    raise self._failed(message[2])
+                index = self.queued[worker].popleft()
+                self.results[index] = (message[2], message[3])
+
+    def _redo(self, dead: _Worker) -> None:
+        """The pieces a dead helper held go back to the front, and a new helper takes its place."""
+        lost = self.queued.pop(dead)
+        for index in lost:
+            self.deaths[index] += 1
+            if self.deaths[index] >= MAX_DEATHS:
+                raise EvobtError(
+                    f"worker processes died {self.deaths[index]} times scoring the same episodes "
+                    f"(last exit code {dead.process.exitcode})"
+                )
+        self.waiting.extendleft(reversed(lost))
+        self.queued[self.pool.replace(dead)] = deque()
+
+
+def _receive(worker: _Worker) -> Any:
+    """The worker's answer, or None if it died without one."""
+    try:
+        if worker.connection.poll():
+            return worker.connection.recv()
+    except (EOFError, OSError):
+        pass
+    return None

@@ -142,7 +142,8 @@ class RayPool:
         except ray.exceptions.RayTaskError as exc:
             raise EvobtError(f"task {self.job.task_name!r} cannot be loaded in a Ray worker: {_cause(exc)}") from None
 
-    def score(self, stream: Stream, pieces: list[Piece]) -> list[Result]:
+    def score(self, stream: Stream, pieces: list[Piece], home: BatchScorer | None = None) -> list[Result]:
+        """Every piece is a Ray task (the driver may be far from the cluster: ``home`` scores none)."""
         self.start()
         ray = import_ray()
         refs = [

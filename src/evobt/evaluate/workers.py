@@ -46,7 +46,7 @@ this for: starting them costs about that much (fresh interpreters loading the ta
 a local instance starting as well)."""
 EXPENSIVE_EPISODE_S = 0.001
 """An episode that takes longer (or whose cost is not known yet) may travel alone in a piece."""
-PIECES_PER_WORKER = 4
+PIECES_PER_WORKER = 8
 """Pieces a batch is dealt into per worker, so that a slow piece does not keep the others idle."""
 
 
@@ -141,7 +141,7 @@ class WorkerScorer:
         cheap = 0 < self.seconds_per_episode < EXPENSIVE_EPISODE_S
         shares = deal(count, pool.size * PIECES_PER_WORKER, MIN_PIECE if cheap else 1)
         pieces = [([genomes[k] for k in share], [episodes[k] for k in share]) for share in shares]
-        results = pool.score(self.stream, pieces)
+        results = pool.score(self.stream, pieces, self.local)
         self._learn((time.perf_counter() - started) * pool.size / max(count, 1))
         self.sent_batches += 1
         fitness: list[float] = [0.0] * count
