@@ -20,7 +20,7 @@ from evobt.gp.racing.neighbours import neighbours
 from evobt.gp.structure import StructureChecker
 from evobt.learn import learn
 from evobt.learn.confirm import confirm_in_detail
-from evobt.learn.detailed_play import CHUNK, Confirmer, levels_checked, successes_needed
+from evobt.learn.detailed_play import CHUNK, Confirmer, Side, levels_checked, successes_needed, verdict
 from evobt.learn.repair import distinct, ranked_edits, screen
 from evobt.rng import RandomStream
 from evobt.tasks.base import EpisodeOutcome
@@ -105,6 +105,22 @@ def test_holding_needs_the_state_machine_s_rate_less_the_slack() -> None:
     assert successes_needed(0.97, 0.1, 20) == 18  # 17/20 = 0.85 < 0.87
     assert successes_needed(0.5, 0.1, 10) == 4
     assert successes_needed(0.05, 0.1, 10) == 0
+
+
+def test_a_level_is_decided_once_its_interval_clears_the_rate_to_reach() -> None:
+    # all successes against a state machine's 1.0: the interval's low end passes 0.9 at 35
+    assert verdict(Side(34, 34), 1.0, 0.1, 60) is None
+    assert verdict(Side(35, 35), 1.0, 0.1, 60) is True
+    # two failures of four against 1.0: the interval's high end (0.85) is below 0.9
+    assert verdict(Side(2, 4), 1.0, 0.1, 60) is False
+    assert verdict(Side(3, 4), 1.0, 0.1, 60) is None
+    # near 0.5, twenty episodes do not decide; sixty decide by the rate
+    assert verdict(Side(9, 20), 0.55, 0.1, 60) is None
+    assert verdict(Side(27, 60), 0.55, 0.1, 60) is True and verdict(Side(26, 60), 0.55, 0.1, 60) is False
+    # clearly above a low state-machine rate: decided after a few episodes
+    assert verdict(Side(8, 8), 0.5, 0.1, 60) is True
+    # when the episodes left cannot lift it to the rate, it cannot hold, whatever the interval
+    assert verdict(Side(13, 20), 1.0, 0.1, 20) is False and verdict(Side(18, 20), 1.0, 0.1, 20) is True
 
 
 def test_when_no_candidate_holds_a_neighbour_that_does_repairs_it() -> None:

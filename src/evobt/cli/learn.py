@@ -55,7 +55,8 @@ def register(commands: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--confirm-in-episodes", type=whole_number(1, 100_000), metavar="N",
-        help="episodes per candidate and level in the --confirm task (default 20)",
+        help="most episodes per candidate and level in the --confirm task, fewer once its "
+             "95%% interval decides (default 60)",
     )
     add_worker_options(parser, "the run's episodes")
     parser.add_argument(

@@ -18,7 +18,7 @@ from evobt.evaluate.scoring import make_task_scorer
 from evobt.evaluate.workers import Workers, WorkerScorer, available_cores
 from evobt.genome.tokens import Tree
 from evobt.gp.config import LearnConfig
-from evobt.learn.detailed_play import detailed_task, levels_checked
+from evobt.learn.detailed_play import detailed_task, levels_checked, within
 from evobt.tasks.registry import scenario_options
 
 SLACK = 0.1
@@ -33,7 +33,7 @@ class InDetail:
 
     @property
     def holds(self) -> bool:
-        return all(detailed >= machine - SLACK for machine, detailed, _ in self.levels.values())
+        return all(within(detailed, machine, SLACK) for machine, detailed, _ in self.levels.values())
 
 
 class DetailedPlayer:

@@ -100,10 +100,11 @@ class LearnConfig:
     # condition true (scenario 2: each table); false, the first of them only
     plan_alternatives: bool = False
     # the final candidates are also played in the task confirm_in (a detailed simulator such
-    # as "mujoco"; empty: none), confirm_in_episodes episodes each at each level checked; the
-    # reported tree is the best that holds there (success no lower by more than confirm_in_slack)
+    # as "mujoco"; empty: none), at most confirm_in_episodes episodes each at each level
+    # checked (a sequential test: fewer once the 95 % interval decides); the reported tree is
+    # the best that holds there (success no lower by more than confirm_in_slack)
     confirm_in: str = ""
-    confirm_in_episodes: int = 20
+    confirm_in_episodes: int = 60
     confirm_in_slack: float = 0.1
     confirm_in_candidates: int = 10
     # when no candidate holds, a local search repairs the best one, within this many detailed episodes

@@ -5,11 +5,14 @@ level checked (without faults, and the run's level when it has faults and the de
 task models it) its success rate there is no lower than in the state machine by more than
 ``confirm_in_slack``. The state machine's rate is measured first, on
 :data:`MACHINE_EPISODES` episodes; the detailed episodes, the dear ones, are then played
-:data:`CHUNK` at a time, level after level in turn, and a tree is given up as soon as its
-failures at one level are more than holding allows: a tree that fails every episode costs
-a few episodes, not all of them. The chunk does not depend on the number of workers, so
-neither does the result. Every tree meets the same episodes in each simulator (common
-random numbers), drawn from seeds of their own.
+:data:`CHUNK` at a time, level after level in turn, as a sequential test (:func:`verdict`):
+a level is decided as soon as the 95 % interval of its detailed success rate lies wholly
+above the rate it must reach or wholly below it, and by its rate once it has had
+``confirm_in_episodes``. So a tree that fails every episode costs a few episodes, a tree
+that clearly holds no more than it needs, and one near the line (a success rate of 0.5,
+where twenty episodes decide by luck) plays the most. The chunk does not depend on the
+number of workers, so neither does the result. Every tree meets the same episodes in each
+simulator (common random numbers), drawn from seeds of their own.
 """
 
 from __future__ import annotations
@@ -54,9 +57,36 @@ class Side:
                 "episodes": self.episodes}
 
 
+def within(rate: float, reference: float, slack: float) -> bool:
+    """Whether ``rate`` is no lower than ``reference`` by more than ``slack`` (a rate of
+    0.45 is within 0.1 of 0.55, though 0.55 - 0.1 is a little more than 0.45 in floats)."""
+    return rate >= reference - slack - 1e-9
+
+
 def successes_needed(machine_rate: float, slack: float, episodes: int) -> int:
     """The fewest successes of ``episodes`` that hold against ``machine_rate``."""
-    return next(count for count in range(episodes + 1) if count / episodes >= machine_rate - slack or count == episodes)
+    return next(count for count in range(episodes + 1) if within(count / episodes, machine_rate, slack)
+                or count == episodes)
+
+
+def verdict(side: Side, machine_rate: float, slack: float, most: int) -> bool | None:
+    """Whether a level holds (True), cannot hold (False) or needs more episodes (None),
+    after ``side``'s detailed episodes, of at most ``most``.
+
+    Decided early when the 95 % interval of the detailed rate lies wholly on one side of
+    the rate to reach, or when the episodes left could not lift it there; with ``most``
+    played, by the rate itself."""
+    needed = successes_needed(machine_rate, slack, most)
+    if side.successes + most - side.episodes < needed:
+        return False
+    if side.episodes >= most:
+        return True
+    low, high = wilson_interval(side.successes, side.episodes)
+    if not within(high, machine_rate, slack):
+        return False
+    if within(low, machine_rate, slack):
+        return True
+    return None
 
 
 @dataclass
@@ -67,17 +97,17 @@ class Checked:
     machine: dict[str, Side] = field(default_factory=dict)
     detailed: dict[str, Side] = field(default_factory=dict)
     given_up: bool = False
-    """Whether its detailed episodes stopped once it could no longer hold."""
+    """Whether a level's detailed episodes showed that it cannot hold (:func:`verdict`)."""
 
     def holds(self, slack: float) -> bool:
         return not self.given_up and all(
-            self.detailed[level].rate >= self.machine[level].rate - slack for level in self.detailed
+            within(self.detailed[level].rate, self.machine[level].rate, slack) for level in self.detailed
         )
 
     def keeps(self, reference: Checked, slack: float) -> bool:
         """Whether at every level its state-machine success is no lower than ``reference``'s
         by more than ``slack``: a repair must not buy holding by completing nothing in both."""
-        return all(self.machine[level].rate >= reference.machine[level].rate - slack for level in self.machine)
+        return all(within(self.machine[level].rate, reference.machine[level].rate, slack) for level in self.machine)
 
     def margin(self) -> float:
         """How far its worst level played is from its state-machine success (0: as good there)."""
@@ -160,26 +190,27 @@ class Confirmer:
 
     def in_detail(self, checked: Checked, what: str) -> Checked:
         """Plays ``checked`` in the detailed simulator, :data:`CHUNK` episodes per level in
-        turn, until every level has its episodes or one has failed more than holding allows."""
-        count = self.config.confirm_in_episodes
-        allowed = {level: count - successes_needed(checked.machine[level].rate, self.slack, count)
-                   for level in self.levels}
+        turn, until every level is decided (:func:`verdict`); once one cannot hold, the
+        others are not played on."""
+        most = self.config.confirm_in_episodes
         checked.detailed = {level: Side(0, 0) for level in self.levels}
-        while not checked.given_up and any(side.episodes < count for side in checked.detailed.values()):
-            for level in self.levels:
+        open_levels = list(self.levels)
+        while open_levels and not checked.given_up:
+            for level in list(open_levels):
                 side = checked.detailed[level]
-                if side.episodes == count:
-                    continue
-                episodes = range(side.episodes, min(side.episodes + CHUNK, count))
+                episodes = range(side.episodes, min(side.episodes + CHUNK, most))
                 self.tell(f"confirming in {self.config.confirm_in}: {what}, episodes "
-                          f"{episodes.start + 1}-{episodes.stop} of {count} at {level}")
+                          f"{episodes.start + 1}-{episodes.stop} of at most {most} at {level}")
                 _, done = self._detailed_scorers[level]([checked.tree] * len(episodes), episodes)
                 side.successes += sum(done)
                 side.episodes = episodes.stop
                 self.detailed_episodes += len(episodes)
-                if side.episodes - side.successes > allowed[level]:
+                decided = verdict(side, checked.machine[level].rate, self.slack, most)
+                if decided is False:
                     checked.given_up = True
                     break
+                if decided:
+                    open_levels.remove(level)
         return checked
 
     def check(self, tree: Tree, what: str) -> Checked:
