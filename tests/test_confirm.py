@@ -77,6 +77,22 @@ class Hopeless(Sweeping):
         return EpisodeOutcome(outcome.fitness - 500.0, False, outcome.time, outcome.ticks)
 
 
+class Careless(Sweeping):
+    """Where every episode fails unless the tree tucks the arm when it holds no cube before
+    anything else (``f( have_block? tuck )`` first): two leaves in a new branch, which no
+    one-leaf edit adds."""
+
+    name = "careless"
+    GUARD = ("f(", "have_block?", "tuck", ")")
+
+    def score_episode(self, tree, faults: str, stream: RandomStream) -> EpisodeOutcome:  # type: ignore[no-untyped-def]
+        outcome = self.machine.score_episode(tree, faults, stream)
+        guarded = any(tuple(tree[k : k + 4]) == self.GUARD for k in range(len(tree)))
+        if not guarded:
+            return EpisodeOutcome(outcome.fitness - 500.0, False, outcome.time, outcome.ticks)
+        return outcome
+
+
 def confirming(**values: object):
     config = make_config({"faults": "stoch3", "confirm_in": "test_confirm:Sweeping", "confirm_in_episodes": 10,
                           "workers": 1, **values})
@@ -155,11 +171,19 @@ def test_a_repair_may_not_lose_state_machine_success_and_keeps_to_its_budget() -
     assert len(result.tried) == 1 + 8 // CHUNK
 
 
+def test_a_repair_may_add_a_guarded_action_in_one_step() -> None:
+    config, task, checker = confirming(confirm_in="test_confirm:Careless", faults="deterministic")
+    result = confirm_in_detail(config, task, [FIG1], checker)
+    assert result.holds and result.repaired
+    assert any(result.chosen.tree[k : k + 4] == Careless.GUARD for k in range(len(result.chosen.tree)))
+    assert len(result.chosen.tree) == len(FIG1) + 4
+
+
 def test_edits_that_behave_alike_are_tried_once() -> None:
     config, task, checker = confirming()
     confirmer = Confirmer(config, task, "auto", lambda text: None)
     try:
-        edits = ranked_edits(confirmer, FIG1, checker, task.pools[config.pool].leaves, set())
+        edits = ranked_edits(confirmer, FIG1, checker, task.pools[config.pool].vocabulary, set())
     finally:
         confirmer.close()
     assert edits and FIG1 not in edits and len(set(edits)) == len(edits)

@@ -4,17 +4,21 @@ A run's final candidates mostly share what the detailed simulator punishes (a tu
 base with the arm out), and the state machine cannot rank the edits that remove it: it
 does not see the hazard, so such an edit only costs there. The search therefore spreads
 its few detailed tries over edits that *behave* differently. Each round lists the trees
-one edit from its starting tree (:func:`evobt.gp.racing.neighbours.neighbours`) that the
-structural rules allow and screens them on :data:`REPAIR_SCREEN` state-machine episodes
-at the run's level:
+one edit from its starting tree (:func:`evobt.gp.racing.neighbours.neighbours`), and
+those that add a guarded action, a condition and an action in a new branch such as
+``f( have_block? tuck )`` (:func:`~evobt.gp.racing.neighbours.guarded_branches`: "tuck
+unless holding a cube" before a turn of the base keeps the arm off the table, and no
+single leaf added says that), that the structural rules allow, and screens them on
+:data:`REPAIR_SCREEN` state-machine episodes at the run's level:
 
 - an edit whose success there is lower than the starting tree's by more than the slack
   is dropped (a broken tree fails in both simulators alike, so it would hold);
 - edits whose screening episodes come out exactly alike (fitness and completion, episode
   by episode) behave alike, and only the best of them is kept: the tries are not spent on
   copies of one harmless edit, such as a second ``tuck`` after a ``tuck``;
-- the rest are tried best first, removals and other edits taking turns: what the state
-  machine misses is most often a step too many, whose removal it rates lower.
+- the rest are tried best first, removals, guarded actions and other edits taking turns:
+  what the state machine misses is most often a step too many, whose removal it rates
+  lower, or a precaution it has no use for, which costs length there.
 
 A try is played as a candidate is, given up as soon as it cannot hold. The first that
 holds, and keeps the state-machine success of the tree being repaired within the slack
@@ -28,10 +32,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from itertools import zip_longest
 
-from evobt.genome.tokens import Tree
+from evobt.genome.tokens import Tree, Vocabulary
 from evobt.gp.cache import on_common_episodes
-from evobt.gp.racing.neighbours import neighbours
+from evobt.gp.racing.neighbours import guarded_branches, neighbours
 from evobt.gp.racing.simplify import removals
 from evobt.gp.structure import StructureChecker
 from evobt.learn.detailed_play import Checked, Confirmer
@@ -39,7 +44,7 @@ from evobt.rng import mix64
 
 REPAIR_SCREEN = 200
 """State-machine episodes on which a round's edits are screened."""
-REPAIR_TRIES = 12
+REPAIR_TRIES = 20
 """Edits of one round tried in the detailed simulator."""
 REPAIR_ROUNDS = 3
 """Rounds of edits: a repair is up to this many edits from the tree it repairs."""
@@ -50,12 +55,12 @@ def repair(confirmer: Confirmer, broken: Checked, checker: StructureChecker, tri
     """A tree a few edits from ``broken`` that holds and keeps its state-machine success,
     or None. Every tree played is appended to ``tried``."""
     config = confirmer.config
-    leaves = confirmer.machine.pools[config.pool].leaves
+    vocabulary = confirmer.machine.pools[config.pool].vocabulary
     spent_before = confirmer.detailed_episodes
     seen = {checked.tree for checked in tried}
     start = broken
     for round_number in range(1, REPAIR_ROUNDS + 1):
-        options = ranked_edits(confirmer, start.tree, checker, leaves, seen)
+        options = ranked_edits(confirmer, start.tree, checker, vocabulary, seen)
         round_tried: list[Checked] = []
         for number, option in enumerate(options[:REPAIR_TRIES], start=1):
             if confirmer.detailed_episodes - spent_before >= config.confirm_in_repair_episodes:
@@ -77,12 +82,14 @@ def repair(confirmer: Confirmer, broken: Checked, checker: StructureChecker, tri
 
 
 def ranked_edits(
-    confirmer: Confirmer, tree: Tree, checker: StructureChecker, leaves: tuple[str, ...], seen: set[Tree]
+    confirmer: Confirmer, tree: Tree, checker: StructureChecker, vocabulary: Vocabulary, seen: set[Tree]
 ) -> list[Tree]:
     """The valid edits of ``tree`` not yet tried, one per behaviour on the screening
-    episodes, that keep its success there within the slack; removals and other edits in
-    turn, each best first."""
-    options = [option for option in neighbours(tree, leaves) if option not in seen and checker.is_valid(option)]
+    episodes, that keep its success there within the slack: removals, guarded actions
+    added and other edits in turn, each kind best first."""
+    guarded = guarded_branches(tree, sorted(vocabulary.conditions), sorted(vocabulary.actions))
+    edits = [*neighbours(tree, vocabulary.leaves), *guarded]
+    options = [option for option in dict.fromkeys(edits) if option not in seen and checker.is_valid(option)]
     screened = screen(confirmer, [tree, *options])
     floor = screened[0].successes - confirmer.slack * REPAIR_SCREEN
     best: dict[Behaviour, Screened] = {screened[0].behaviour: screened[0]}
@@ -90,13 +97,14 @@ def ranked_edits(
         alike = best.get(one.behaviour)
         if one.successes >= floor and (alike is None or alike.tree != tree and one.mean > alike.mean):
             best[one.behaviour] = one
-    ranked = sorted((one for one in best.values() if one.tree != tree), key=lambda one: -one.mean)
-    shorter = set(removals(tree))
-    removed = [one.tree for one in ranked if one.tree in shorter]
-    edited = [one.tree for one in ranked if one.tree not in shorter]
-    turns = [option for pair in zip(removed, edited, strict=False) for option in pair]
-    longest = removed if len(removed) > len(edited) else edited
-    return turns + longest[len(turns) // 2 :]
+    ranked = [one.tree for one in sorted((one for one in best.values() if one.tree != tree), key=lambda one: -one.mean)]
+    shorter, added = set(removals(tree)), set(guarded)
+    kinds = [
+        [option for option in ranked if option in shorter],
+        [option for option in ranked if option in added and option not in shorter],
+        [option for option in ranked if option not in shorter and option not in added],
+    ]
+    return [option for turn in zip_longest(*kinds) for option in turn if option is not None]
 
 
 def distinct(confirmer: Confirmer, trees: list[Tree]) -> list[Tree]:
