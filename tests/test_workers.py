@@ -272,3 +272,31 @@ def test_a_helper_that_dies_holding_two_pieces_has_both_scored_again(tmp_path: P
         assert 0 < pool.pieces_at_home < len(pieces)
     finally:
         sys.path.remove(str(tmp_path))
+
+
+def test_pieces_and_results_larger_than_a_pipe_holds_do_not_block_each_other() -> None:
+    """The run sends a helper its next piece while the helper sends the results of the
+    one before: with both larger than a pipe's buffer, neither may wait on the other."""
+    import threading
+
+    from evobt.evaluate.jobs import ScoringJob
+    from evobt.evaluate.local_pool import LocalPool
+    from evobt.evaluate.scoring import make_task_scorer
+    from evobt.tasks.pickplace.task import PickPlaceTask
+
+    task = PickPlaceTask(1)
+    pool = LocalPool(ScoringJob.of(task, "pickplace", "auto"), 2)
+    tree = ("s(", "localise", "up", ")")
+    size = 60_000  # about 0.5 MB of results a piece, more than the pipe's buffer
+    pieces = [([tree] * size, list(range(k * size, (k + 1) * size))) for k in range(4)]
+    scored: list = []
+    worker = threading.Thread(target=lambda: scored.append(pool.score(("stoch3", 2), pieces)), daemon=True)
+    try:
+        worker.start()
+        worker.join(timeout=120)
+        assert scored, "the run and its helper waited on each other"
+    finally:
+        if not worker.is_alive():
+            pool.close()
+    home = make_task_scorer(task, "stoch3", 2)
+    assert scored[0] == [tuple(map(list, home(*piece))) for piece in pieces]

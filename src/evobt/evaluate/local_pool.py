@@ -25,8 +25,10 @@ import ctypes
 import multiprocessing
 import os
 import pickle
+import queue
 import signal
 import sys
+import threading
 from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -43,7 +45,8 @@ MAX_DEATHS = 3
 START_TIMEOUT_S = 300.0
 """How long a new worker may take to load the task."""
 QUEUED_PIECES = 2
-"""Pieces a helper holds at once: the one it scores and the next."""
+"""Pieces a helper holds at once: the one it scores and the next (read off the pipe by a
+thread of its own, :func:`_receive_all`)."""
 PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
 
 
@@ -88,12 +91,11 @@ def serve(connection: Connection, job_bytes: bytes, parent: int) -> None:
         connection.send(("error", _one_line(exc)))
         return
     connection.send(("ready", os.getpid()))
+    inbox: queue.SimpleQueue[Any] = queue.SimpleQueue()
+    threading.Thread(target=_receive_all, args=(connection, inbox), daemon=True).start()
     scorers: dict[Stream, BatchScorer] = {}
     while True:
-        try:
-            message = connection.recv()
-        except EOFError:
-            return
+        message = inbox.get()
         if message is None:
             return
         index, stream, genomes, episodes = message
@@ -105,6 +107,20 @@ def serve(connection: Connection, job_bytes: bytes, parent: int) -> None:
             connection.send(("done", index, list(fitness), list(completed)))
         except Exception as exc:
             connection.send(("failed", index, _one_line(exc)))
+
+
+def _receive_all(connection: Connection, inbox: queue.SimpleQueue[Any]) -> None:
+    """A helper's reader: every piece sent is taken off the pipe at once, while the piece
+    before it is scored. Otherwise a run sending the next piece and a helper sending its
+    last results could each wait, for ever, on a pipe the other does not read."""
+    while True:
+        try:
+            message = connection.recv()
+        except (EOFError, OSError):
+            message = None
+        inbox.put(message)
+        if message is None:
+            return
 
 
 @dataclass(eq=False)
@@ -248,11 +264,11 @@ class _Batch:
         return EvobtError(f"task {self.pool.job.task_name!r} failed in a worker process: {why}")
 
     def _hand_out(self) -> None:
-        for worker, queue in self.queued.items():
-            while self.waiting and (not queue or len(queue) < QUEUED_PIECES and len(self.waiting) > 2):
+        for worker, held in self.queued.items():
+            while self.waiting and (not held or len(held) < QUEUED_PIECES and len(self.waiting) > 2):
                 index = self.waiting.popleft()
                 genomes, episodes = self.pieces[index]
-                queue.append(index)
+                held.append(index)
                 with contextlib.suppress(OSError):  # a dead worker shows on its sentinel below
                     worker.connection.send((index, self.stream, list(genomes), list(episodes)))
 
