@@ -274,19 +274,20 @@ class _Batch:
 
     def _collect(self, timeout: float | None) -> None:
         """Take the answers of helpers that have one (waiting up to ``timeout`` s for the first)."""
-        busy = [worker for worker, queue in self.queued.items() if queue]
+        busy = [worker for worker, held in self.queued.items() if held]
         if not busy:
             return
         watched = [item for worker in busy for item in (worker.connection, worker.process.sentinel)]
         signalled = set(wait(watched, timeout=timeout))
         for worker in [worker for worker in busy if {worker.connection, worker.process.sentinel} & signalled]:
+            answered = 0
             while self.queued.get(worker):
                 message = _receive(worker)
-                if message is None:
-                    if worker.process.is_alive():  # no answer yet; the next is still being scored
-                        break
-                    self._redo(worker)
+                if message is None:  # signalled without an answer: dead; after one, the next is under way
+                    if not answered:
+                        self._redo(worker)
                     break
+                answered += 1
                 if message[0] == "failed":
                     raise self._failed(message[2])
                 index = self.queued[worker].popleft()
