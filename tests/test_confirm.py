@@ -85,10 +85,13 @@ class Careless(Sweeping):
     name = "careless"
     GUARD = ("f(", "have_block?", "tuck", ")")
 
+    @classmethod
+    def guarded(cls, tree) -> bool:  # type: ignore[no-untyped-def]
+        return any(tuple(tree[k : k + len(cls.GUARD)]) == cls.GUARD for k in range(len(tree)))
+
     def score_episode(self, tree, faults: str, stream: RandomStream) -> EpisodeOutcome:  # type: ignore[no-untyped-def]
         outcome = self.machine.score_episode(tree, faults, stream)
-        guarded = any(tuple(tree[k : k + 4]) == self.GUARD for k in range(len(tree)))
-        if not guarded:
+        if not self.guarded(tree):
             return EpisodeOutcome(outcome.fitness - 500.0, False, outcome.time, outcome.ticks)
         return outcome
 
@@ -175,8 +178,7 @@ def test_a_repair_may_add_a_guarded_action_in_one_step() -> None:
     config, task, checker = confirming(confirm_in="test_confirm:Careless", faults="deterministic")
     result = confirm_in_detail(config, task, [FIG1], checker)
     assert result.holds and result.repaired
-    assert any(result.chosen.tree[k : k + 4] == Careless.GUARD for k in range(len(result.chosen.tree)))
-    assert len(result.chosen.tree) == len(FIG1) + 4
+    assert Careless.guarded(result.chosen.tree) and len(result.chosen.tree) == len(FIG1) + len(Careless.GUARD)
 
 
 def test_edits_that_behave_alike_are_tried_once() -> None:
