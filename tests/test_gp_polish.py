@@ -12,7 +12,15 @@ from evobt.errors import EvobtError
 from evobt.evaluate.scoring import make_task_scorer
 from evobt.genome.tokens import Tree
 from evobt.gp.config import DEFAULT_PRESET, POLISH_FIELDS, make_config
-from evobt.gp.racing.neighbours import guarded_branches, insertions, moves, neighbours, replacements, swaps
+from evobt.gp.racing.neighbours import (
+    guarded_branches,
+    insertions,
+    moves,
+    neighbours,
+    relocations,
+    replacements,
+    swaps,
+)
 from evobt.gp.racing.polish import paired_gain, polish
 from evobt.gp.structure import StructureChecker
 from evobt.learn import learn
@@ -62,6 +70,25 @@ def test_guarded_branches_put_a_condition_and_an_action_in_a_new_branch_at_every
     assert tokens("s( tuck f( a? pick s( a? pick ) ) )") in found
     assert len(found) == 6 * 2 * 2  # six child slots, two conditions, two actions
     assert all(len(option) == len(SMALL) + 4 for option in found)
+
+
+def test_relocations_put_a_repeated_leaf_at_one_place() -> None:
+    tree = tokens("s( f( a? s( tuck pick ) ) tuck pick )")
+    found = set(relocations(tree))
+    # tuck out of both places and back once: first, or only in the branch, or only at the end
+    assert tokens("s( tuck f( a? s( pick ) ) pick )") in found
+    assert tokens("s( f( a? s( tuck pick ) ) pick )") in found
+    assert tokens("s( f( a? s( pick ) ) pick tuck )") in found
+    assert all(option.count("tuck") == 1 or option.count("pick") == 1 for option in found)
+    assert tree not in found and tokens("s( tuck tuck )") not in found
+
+
+def test_relocations_drop_a_control_node_left_empty_and_skip_leaves_that_stand_once() -> None:
+    tree = tokens("s( f( tuck ) a? tuck )")
+    # without both tucks the Fallback is empty, so it goes too: s( a? ) has two slots
+    assert set(relocations(tree)) == {tokens("s( tuck a? )"), tokens("s( a? tuck )")}
+    assert relocations(SMALL) == []
+    assert relocations(tokens("s( tuck tuck )")) == []
 
 
 def test_neighbours_are_distinct_and_exclude_the_tree_itself() -> None:

@@ -36,7 +36,7 @@ from itertools import zip_longest
 
 from evobt.genome.tokens import Tree, Vocabulary
 from evobt.gp.cache import on_common_episodes
-from evobt.gp.racing.neighbours import guarded_branches, neighbours
+from evobt.gp.racing.neighbours import guarded_branches, neighbours, relocations
 from evobt.gp.racing.simplify import removals
 from evobt.gp.structure import StructureChecker
 from evobt.learn.detailed_play import Checked, Confirmer
@@ -88,7 +88,8 @@ def ranked_edits(
     episodes, that keep its success there within the slack: removals, guarded actions
     added and other edits in turn, each kind best first."""
     guarded = guarded_branches(tree, sorted(vocabulary.conditions), sorted(vocabulary.actions))
-    edits = [*neighbours(tree, vocabulary.leaves), *guarded]
+    relocated = relocations(tree)
+    edits = [*neighbours(tree, vocabulary.leaves), *guarded, *relocated]
     options = [option for option in dict.fromkeys(edits) if option not in seen and checker.is_valid(option)]
     screened = screen(confirmer, [tree, *options])
     floor = screened[0].successes - confirmer.slack * REPAIR_SCREEN
@@ -98,11 +99,12 @@ def ranked_edits(
         if one.successes >= floor and (alike is None or alike.tree != tree and one.mean > alike.mean):
             best[one.behaviour] = one
     ranked = [one.tree for one in sorted((one for one in best.values() if one.tree != tree), key=lambda one: -one.mean)]
-    shorter, added = set(removals(tree)), set(guarded)
+    shorter, added, moved = set(removals(tree)), set(guarded), set(relocated)
     kinds = [
         [option for option in ranked if option in shorter],
         [option for option in ranked if option in added and option not in shorter],
-        [option for option in ranked if option not in shorter and option not in added],
+        [option for option in ranked if option in moved and option not in shorter | added],
+        [option for option in ranked if option not in shorter | added | moved],
     ]
     return [option for turn in zip_longest(*kinds) for option in turn if option is not None]
 

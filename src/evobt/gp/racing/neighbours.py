@@ -11,9 +11,10 @@ on the same episodes. The edits:
 - *move* a subtree (a leaf or a whole branch) to any other place among any node's children;
 - *swap* two neighbouring children of a control node.
 
-One more kind, :func:`guarded_branches`, adds two leaves at once: a condition and an
-action in a new branch. It is not one edit, and a search that lists it (polishing, when
-one edit no longer helps) lists it apart.
+Two more kinds change more than one node at once, so a search that lists them (polishing,
+when one edit no longer helps; the repair in a detailed simulator) lists them apart:
+:func:`guarded_branches` adds a condition and an action in a new branch, and
+:func:`relocations` puts an action that stands at several places at one place instead.
 
 Validity is left to the caller's checker, as for removals.
 """
@@ -101,6 +102,41 @@ def guarded_branches(tree: Tree, conditions: Sequence[str], actions: Sequence[st
         for slot in slots:
             found.extend(tree[:slot] + branch + tree[slot:] for branch in branches)
     return found
+
+
+def relocations(tree: Tree) -> list[Tree]:
+    """Each leaf that stands at two places or more taken out everywhere and put back once,
+    at each child slot of what is left.
+
+    Why: each copy of an action runs where a tick reaches it, and where an action runs is
+    what a detailed simulator may punish (a second ``localise`` started with a cube in
+    hand). Taking it to the one place where it is safe takes moving one copy and removing
+    the others; each of those steps alone most often scores worse, so a search of single
+    edits does not get there.
+    """
+    found: dict[Tree, None] = {}
+    leaves = [tree[index] for index in _leaves(tree)]
+    for token in dict.fromkeys(leaf for leaf in leaves if leaves.count(leaf) > 1):
+        rest = _without(tree, token)
+        if rest is None:
+            continue
+        found.update(dict.fromkeys(rest[:slot] + (token,) + rest[slot:] for slot in _slots(rest)))
+    found.pop(tree, None)
+    return list(found)
+
+
+def _without(tree: Tree, token: str) -> Tree | None:
+    """``tree`` with every leaf ``token`` taken out, and every control node that leaves
+    empty; None when nothing is left."""
+    kept = [other for other in tree if other != token]
+    while (empty := _first_empty_control(kept)) is not None:
+        del kept[empty : empty + 2]
+    return tuple(kept) or None
+
+
+def _first_empty_control(tokens: Sequence[str]) -> int | None:
+    return next((index for index, (first, second) in enumerate(pairwise(tokens))
+                 if is_control(first) and second == UP), None)
 
 
 def neighbours(tree: Tree, leaves: Sequence[str]) -> list[Tree]:
