@@ -96,6 +96,21 @@ class Careless(Sweeping):
         return outcome
 
 
+class Rushed(Sweeping):
+    """Where every episode fails unless ``localise`` stands once, as the tree's first action
+    (as MuJoCo's sweep fails with a cube in hand): a tree that localises twice, the second
+    time after the pick, needs the copy it keeps moved too, which no single edit does."""
+
+    name = "rushed"
+
+    def score_episode(self, tree, faults: str, stream: RandomStream) -> EpisodeOutcome:  # type: ignore[no-untyped-def]
+        outcome = self.machine.score_episode(tree, faults, stream)
+        actions = [token for token in tree if token in self.vocabulary.actions]
+        if actions.count("localise") != 1 or actions[0] != "localise":
+            return EpisodeOutcome(outcome.fitness - 500.0, False, outcome.time, outcome.ticks)
+        return outcome
+
+
 def confirming(**values: object):
     config = make_config({"faults": "stoch3", "confirm_in": "test_confirm:Sweeping", "confirm_in_episodes": 10,
                           "workers": 1, **values})
@@ -179,6 +194,16 @@ def test_a_repair_may_add_a_guarded_action_in_one_step() -> None:
     result = confirm_in_detail(config, task, [FIG1], checker)
     assert result.holds and result.repaired
     assert Careless.guarded(result.chosen.tree) and len(result.chosen.tree) == len(FIG1) + len(Careless.GUARD)
+
+
+def test_a_repair_may_put_an_action_that_stands_twice_at_one_place() -> None:
+    text = "f( task_done? s( up localise f( have_block? s( tuck move_pick0 ) ) down pick localise move_place place ) )"
+    late = tuple(text.split())
+    config, task, checker = confirming(confirm_in="test_confirm:Rushed", faults="deterministic")
+    result = confirm_in_detail(config, task, [late], checker)
+    assert result.holds and result.repaired and result.chosen.tree == FIG1
+    # without relocations every edit tried fails alike, so no round comes closer
+    assert all(not checked.holds(config.confirm_in_slack) for checked in result.tried[:-1])
 
 
 def test_edits_that_behave_alike_are_tried_once() -> None:

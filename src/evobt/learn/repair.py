@@ -4,21 +4,27 @@ A run's final candidates mostly share what the detailed simulator punishes (a tu
 base with the arm out), and the state machine cannot rank the edits that remove it: it
 does not see the hazard, so such an edit only costs there. The search therefore spreads
 its few detailed tries over edits that *behave* differently. Each round lists the trees
-one edit from its starting tree (:func:`evobt.gp.racing.neighbours.neighbours`), and
-those that add a guarded action, a condition and an action in a new branch such as
+one edit from its starting tree (:func:`evobt.gp.racing.neighbours.neighbours`), those
+that add a guarded action, a condition and an action in a new branch such as
 ``f( have_block? tuck )`` (:func:`~evobt.gp.racing.neighbours.guarded_branches`: "tuck
 unless holding a cube" before a turn of the base keeps the arm off the table, and no
-single leaf added says that), that the structural rules allow, and screens them on
-:data:`REPAIR_SCREEN` state-machine episodes at the run's level:
+single leaf added says that), and those that put an action standing at several places at
+one place (:func:`~evobt.gp.racing.neighbours.relocations`: a second ``localise`` first
+run with a cube in hand, moved to the start and the other copy dropped, which no single
+edit does), that the structural rules allow, and screens them on :data:`REPAIR_SCREEN`
+state-machine episodes at the run's level:
 
 - an edit whose success there is lower than the starting tree's by more than the slack
   is dropped (a broken tree fails in both simulators alike, so it would hold);
-- edits whose screening episodes come out exactly alike (fitness and completion, episode
-  by episode) behave alike, and only the best of them is kept: the tries are not spent on
-  copies of one harmless edit, such as a second ``tuck`` after a ``tuck``;
-- the rest are tried best first, removals, guarded actions and other edits taking turns:
-  what the state machine misses is most often a step too many, whose removal it rates
-  lower, or a precaution it has no use for, which costs length there.
+- of the edits of one kind whose screening episodes come out exactly alike (fitness and
+  completion, episode by episode), only the best is kept: the tries are not spent on
+  copies of one harmless edit, such as a second ``tuck`` after a ``tuck``. Kinds are kept
+  apart because what the state machine cannot tell apart is what the repair looks for: a
+  relocation that plays there exactly as a removal may differ in the detailed simulator;
+- the rest are tried best first, removals, guarded actions, relocations and other edits
+  taking turns: what the state machine misses is most often a step too many, whose
+  removal it rates lower, a precaution it has no use for, which costs length there, or
+  an action run where it does no harm there.
 
 A try is played as a candidate is, given up as soon as it cannot hold. The first that
 holds, and keeps the state-machine success of the tree being repaired within the slack
@@ -84,29 +90,31 @@ def repair(confirmer: Confirmer, broken: Checked, checker: StructureChecker, tri
 def ranked_edits(
     confirmer: Confirmer, tree: Tree, checker: StructureChecker, vocabulary: Vocabulary, seen: set[Tree]
 ) -> list[Tree]:
-    """The valid edits of ``tree`` not yet tried, one per behaviour on the screening
-    episodes, that keep its success there within the slack: removals, guarded actions
-    added and other edits in turn, each kind best first."""
-    guarded = guarded_branches(tree, sorted(vocabulary.conditions), sorted(vocabulary.actions))
-    relocated = relocations(tree)
-    edits = [*neighbours(tree, vocabulary.leaves), *guarded, *relocated]
-    options = [option for option in dict.fromkeys(edits) if option not in seen and checker.is_valid(option)]
-    screened = screen(confirmer, [tree, *options])
-    floor = screened[0].successes - confirmer.slack * REPAIR_SCREEN
-    best: dict[Behaviour, Screened] = {screened[0].behaviour: screened[0]}
-    for one in screened[1:]:
-        alike = best.get(one.behaviour)
-        if one.successes >= floor and (alike is None or alike.tree != tree and one.mean > alike.mean):
-            best[one.behaviour] = one
-    ranked = [one.tree for one in sorted((one for one in best.values() if one.tree != tree), key=lambda one: -one.mean)]
-    shorter, added, moved = set(removals(tree)), set(guarded), set(relocated)
+    """The valid edits of ``tree`` not yet tried that keep its success on the screening
+    episodes within the slack, one per kind and behaviour there: removals, guarded actions
+    added, relocations and other edits in turn, each kind best first."""
+    shorter = removals(tree)
     kinds = [
-        [option for option in ranked if option in shorter],
-        [option for option in ranked if option in added and option not in shorter],
-        [option for option in ranked if option in moved and option not in shorter | added],
-        [option for option in ranked if option not in shorter | added | moved],
+        shorter,
+        guarded_branches(tree, sorted(vocabulary.conditions), sorted(vocabulary.actions)),
+        relocations(tree),
+        neighbours(tree, vocabulary.leaves),
     ]
-    return [option for turn in zip_longest(*kinds) for option in turn if option is not None]
+    kind_of: dict[Tree, int] = {}
+    for number, edits in enumerate(kinds):
+        for option in edits:
+            if option not in seen and option != tree and checker.is_valid(option):
+                kind_of.setdefault(option, number)
+    screened = screen(confirmer, [tree, *kind_of])
+    floor = screened[0].successes - confirmer.slack * REPAIR_SCREEN
+    best: dict[tuple[int, Behaviour], Screened] = {}
+    for one in screened[1:]:
+        key = (kind_of[one.tree], one.behaviour)
+        if one.successes >= floor and (key not in best or one.mean > best[key].mean):
+            best[key] = one
+    ranked = [[one.tree for one in sorted((one for (number, _), one in best.items() if number == kind),
+                                          key=lambda one: -one.mean)] for kind in range(len(kinds))]
+    return [option for turn in zip_longest(*ranked) for option in turn if option is not None]
 
 
 def distinct(confirmer: Confirmer, trees: list[Tree]) -> list[Tree]:
