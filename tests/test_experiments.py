@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -253,3 +254,32 @@ def test_a_wrong_choice_of_targets_is_one_line_exit_2(tmp_path: Path, flags: lis
     )
     assert result.returncode == 2 and result.stderr.count("\n") == 1 and fragment in result.stderr
     assert not (tmp_path / "exp").exists()
+
+
+def test_a_best_tree_s_detailed_results_are_kept_in_its_run_folder_and_replayed_only_when_they_differ(
+    tmp_path: Path,
+) -> None:
+    from evobt.experiments.detailed import RECORD_NAME, DetailedPlayer
+    from evobt.gp.config import make_config
+
+    config = make_config({"faults": "stoch3"})
+    text = "f( task_done? s( localise up f( have_block? s( tuck move_pick0 ) ) down pick move_place place ) )"
+    tree = tuple(text.split())
+    record = tmp_path / RECORD_NAME
+    player = DetailedPlayer("test_confirm:Sweeping", 4)
+    try:
+        played = player.check(config, tree, 7, 100, tmp_path)
+        assert played.levels["deterministic"] == (1.0, 1.0, 4) and played.holds
+        # the record is what a later report reads: marked, it comes back as written
+        marked = json.loads(record.read_text())
+        marked["levels"]["deterministic"]["detailed"] = 0.25
+        record.write_text(json.dumps(marked))
+        assert player.check(config, tree, 7, 100, tmp_path).levels["deterministic"][1] == 0.25
+        # another seed, or a record that cannot be read, is played again and recorded anew
+        other_seed = player.check(config, tree, 8, 100, tmp_path)
+        assert other_seed.levels["deterministic"][1] == 1.0 and json.loads(record.read_text())["seed"] == 8
+        record.write_text("{not json")
+        assert player.check(config, tree, 8, 100, tmp_path) == other_seed
+        assert json.loads(record.read_text())["levels"]["stoch3"]["episodes"] == 4
+    finally:
+        player.close()

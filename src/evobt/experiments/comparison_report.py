@@ -162,7 +162,7 @@ def load_search_run(
     curve.append((total, float(meta.get("wall_s", 0.0)), float(final["success_rate"])))
     best = tuple(str(final["text"]).split())
     found_s = found_at(folder, scorer, count, best)
-    detailed = player.check(config, best, seed, count) if player is not None else None
+    detailed = player.check(config, best, seed, count, folder) if player is not None else None
     tidy = None
     if tidy_episodes:
         vocabulary = task.pools[config.pool].vocabulary
