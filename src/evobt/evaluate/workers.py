@@ -58,6 +58,11 @@ def available_cores() -> int:
         return os.cpu_count() or 1
 
 
+def home_only(executor: str, size: int) -> bool:
+    """Whether every batch is the run's own process's: one local worker is the run's process itself."""
+    return executor == "local" and size < 2
+
+
 @dataclass
 class Workers:
     """Which pool a run asked for; the pool itself is made when first needed, so a run whose
@@ -78,6 +83,10 @@ class Workers:
     @property
     def started(self) -> bool:
         return self._pool is not None and self._pool.started
+
+    @property
+    def home_only(self) -> bool:
+        return home_only(self.executor, self.size)
 
     def close(self) -> None:
         if self._pool is not None:
@@ -113,7 +122,7 @@ class WorkerScorer:
         count = len(genomes)
         at_home = count * self.seconds_per_episode
         if (
-            self.workers.size < 2 and self.workers.executor == "local"
+            self.workers.home_only
             or count < 2
             or at_home < MIN_PARALLEL_SECONDS
             or (at_home < START_WORTH_SECONDS[self.workers.executor] and not self.workers.started)
@@ -174,7 +183,7 @@ def make_run_scorer(config: LearnConfig, task: Task, engine: str = "auto") -> Ba
     core), or a :class:`WorkerScorer` over the pool the configuration asks for."""
     local = make_task_scorer(task, config.faults, config.seed, engine)
     workers = config.workers or available_cores()
-    if config.executor == "local" and workers < 2:
+    if home_only(config.executor, workers):
         return local
     job = ScoringJob.of(task, config.task, engine, scenario_options(config.scenario, config.delta))
     workers_of_run = Workers(job, workers, config.executor, config.ray_address)

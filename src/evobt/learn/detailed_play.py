@@ -171,7 +171,7 @@ class Confirmer:
     def _detailed_scorer(self, level: str) -> BatchScorer:
         """One level's detailed episodes, on the workers (which start only when first sent to)."""
         local = make_task_scorer(self.detailed, level, self.seed)
-        if self.workers.size < 2 and self.workers.executor == "local":
+        if self.workers.home_only:
             return local
         scorer = WorkerScorer(local, (level, self.seed), self.workers)
         return scorer.send
