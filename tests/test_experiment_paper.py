@@ -75,9 +75,9 @@ def test_running_again_redoes_no_run_and_the_same_report(paper: Path) -> None:
 
 
 def test_other_settings_are_refused(paper: Path) -> None:
-    result = evobt("--runs", "2", "--generations", "20", "--final-episodes", "20", "--out", str(paper))
+    result = evobt("--runs", "1", "--generations", "30", "--final-episodes", "20", "--out", str(paper))
     assert result.returncode == 2 and len(result.stderr.splitlines()) == 1
-    assert result.stderr.startswith("error:") and "other settings (runs 1 -> 2)" in result.stderr
+    assert result.stderr.startswith("error:") and "other settings (generations 20 -> 30)" in result.stderr
 
 
 @pytest.mark.parametrize(

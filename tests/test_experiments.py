@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from evobt.errors import EvobtError
 from evobt.experiments import experiment, run_experiment
 from evobt.experiments.definitions import EXPERIMENTS, run_seed
 
@@ -64,11 +65,31 @@ def test_running_again_keeps_finished_runs(one_job: Path) -> None:
 
 def test_other_settings_in_the_same_folder_are_refused(one_job: Path) -> None:
     result = subprocess.run(
-        [sys.executable, "-m", "evobt", "experiment", "safety", "--runs", "3", "--generations", "25",
+        [sys.executable, "-m", "evobt", "experiment", "safety", "--runs", "2", "--generations", "30",
          "--out", str(one_job)],
         capture_output=True, text=True, check=False,
     )
-    assert result.returncode == 2 and "other settings" in result.stderr
+    assert result.returncode == 2 and "other settings (generations 25 -> 30," in result.stderr
+
+
+def test_more_runs_extend_a_folder_and_keep_its_runs(one_job: Path, tmp_path: Path) -> None:
+    import shutil
+
+    folder = tmp_path / "grown"
+    shutil.copytree(one_job, folder)
+    stamps = {path: path.stat().st_mtime_ns for path in folder.glob("*/run-*/final.json")}
+    result = run_experiment(experiment("safety"), folder, jobs=2, **{**TINY, "runs": 3})
+    assert not result.failures and json.loads((folder / "experiment.json").read_text())["runs"] == 3
+    assert {path: path.stat().st_mtime_ns for path in stamps} == stamps
+    assert sorted(path.parent.name for path in folder.glob("delta0/run-*/final.json")) == ["run-1", "run-2", "run-3"]
+    # the runs it had are the first of the larger experiment: a new folder of three makes the same
+    fresh = run_experiment(experiment("safety"), tmp_path / "three", jobs=2, **{**TINY, "runs": 3})
+    assert not fresh.failures
+    for run in ("run-1", "run-3"):
+        assert (folder / "delta0" / run / "best.json").read_text() == (tmp_path / "three" / "delta0" / run /
+                                                                         "best.json").read_text()
+    with pytest.raises(EvobtError, match=r"other settings \(runs 3 -> 2\)"):
+        run_experiment(experiment("safety"), folder, **TINY)
 
 
 def test_a_failing_run_is_reported_and_the_others_finish(tmp_path: Path) -> None:
@@ -197,8 +218,6 @@ def test_a_planning_comparison_sets_the_planner_alone_beside_gp_with_and_without
 
 
 def test_the_search_experiment_refuses_a_preset(tmp_path: Path) -> None:
-    from evobt.errors import EvobtError
-
     with pytest.raises(EvobtError, match="sets the preset of each condition"):
         run_experiment(experiment("search"), tmp_path / "x", preset="racing", **TINY)
 
@@ -232,7 +251,6 @@ def test_the_transfer_experiment_plays_every_best_tree_in_the_detailed_simulator
 
 
 def test_methods_and_targets_choose_conditions_by_name_and_refuse_unknown_ones() -> None:
-    from evobt.errors import EvobtError
     from evobt.experiments.definitions import PLANNING, with_methods, with_targets
 
     chosen = with_targets(with_methods(PLANNING, ["default"]), ["microwave-noisy", "bricks-noisy"])

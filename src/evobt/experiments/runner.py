@@ -206,16 +206,22 @@ def execute(
 
 
 def check_folder(folder: Path, asked: dict[str, Any]) -> None:
-    """Record ``asked`` in a new folder's experiment.json, or refuse a folder that holds other settings."""
+    """Record ``asked`` in a new folder's experiment.json, or refuse a folder that holds other
+    settings. More runs than the folder holds extend it: run k's seed depends on k alone,
+    so the runs already made are the first runs of the larger experiment."""
     record = folder / "experiment.json"
     if record.exists():
         try:
             before = json.loads(record.read_text(encoding="utf-8"))
         except (OSError, ValueError):
             raise EvobtError(f"{record} is damaged; move the folder away or repair it") from None
-        if before != asked:
+        if before == asked:
+            return
+        grows = isinstance(before.get("runs"), int) and asked.get("runs", 0) > before["runs"]
+        if not (grows and {**before, "runs": asked["runs"]} == asked):
             differences = ", ".join(f"{k} {before.get(k)!r} -> {v!r}" for k, v in asked.items() if before.get(k) != v)
             raise EvobtError(f"{folder} holds this experiment with other settings ({differences}); use another --out")
+        atomic_write_text(record, json.dumps(asked, indent=2) + "\n")
         return
     try:
         folder.mkdir(parents=True, exist_ok=True)
