@@ -93,9 +93,8 @@ def ranked_edits(
     """The valid edits of ``tree`` not yet tried that keep its success on the screening
     episodes within the slack, one per kind and behaviour there: removals, guarded actions
     added, relocations and other edits in turn, each kind best first."""
-    shorter = removals(tree)
     kinds = [
-        shorter,
+        removals(tree),
         guarded_branches(tree, sorted(vocabulary.conditions), sorted(vocabulary.actions)),
         relocations(tree),
         neighbours(tree, vocabulary.leaves),
