@@ -128,15 +128,15 @@ def relocations(tree: Tree) -> list[Tree]:
 def _without(tree: Tree, token: str) -> Tree | None:
     """``tree`` with every leaf ``token`` taken out, and every control node that leaves
     empty; None when nothing is left."""
-    kept = [other for other in tree if other != token]
-    while (empty := _first_empty_control(kept)) is not None:
-        del kept[empty : empty + 2]
+    kept: list[str] = []
+    for other in tree:
+        if other == token:
+            continue
+        if other == UP and kept and is_control(kept[-1]):
+            kept.pop()  # a node whose children all went goes too
+            continue
+        kept.append(other)
     return tuple(kept) or None
-
-
-def _first_empty_control(tokens: Sequence[str]) -> int | None:
-    return next((index for index, (first, second) in enumerate(pairwise(tokens))
-                 if is_control(first) and second == UP), None)
 
 
 def neighbours(tree: Tree, leaves: Sequence[str]) -> list[Tree]:
