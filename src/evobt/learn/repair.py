@@ -111,8 +111,9 @@ def ranked_edits(
         key = (kind_of[one.tree], one.behaviour)
         if one.successes >= floor and (key not in best or one.mean > best[key].mean):
             best[key] = one
-    ranked = [[one.tree for one in sorted((one for (number, _), one in best.items() if number == kind),
-                                          key=lambda one: -one.mean)] for kind in range(len(kinds))]
+    ranked: list[list[Tree]] = [[] for _ in kinds]
+    for (number, _), one in sorted(best.items(), key=lambda item: -item[1].mean):
+        ranked[number].append(one.tree)
     return [option for turn in zip_longest(*ranked) for option in turn if option is not None]
 
 
