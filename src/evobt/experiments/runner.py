@@ -206,8 +206,8 @@ def execute(
 
 
 def check_folder(folder: Path, asked: dict[str, Any]) -> None:
-    """Record ``asked`` in a new folder's experiment.json, or refuse a folder that holds other
-    settings. More runs than the folder holds extend it: run k's seed depends on k alone,
+    """Record ``asked`` in the folder's experiment.json, or refuse a folder that holds other
+    settings. More runs than the folder holds extend it (and are recorded): run k's seed depends on k alone,
     so the runs already made are the first runs of the larger experiment."""
     record = folder / "experiment.json"
     if record.exists():
@@ -221,8 +221,6 @@ def check_folder(folder: Path, asked: dict[str, Any]) -> None:
         if not (grows and {**before, "runs": asked["runs"]} == asked):
             differences = ", ".join(f"{k} {before.get(k)!r} -> {v!r}" for k, v in asked.items() if before.get(k) != v)
             raise EvobtError(f"{folder} holds this experiment with other settings ({differences}); use another --out")
-        atomic_write_text(record, json.dumps(asked, indent=2) + "\n")
-        return
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
