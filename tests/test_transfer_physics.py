@@ -1,4 +1,4 @@
-"""The MuJoCo simulator's parts: grasping by friction, faults, localisation, broken trees."""
+"""The MuJoCo simulator's parts: grasping, placing, faults, localisation, broken trees."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # before MuJoCo is first imported
@@ -16,9 +17,9 @@ from evobt.genome.forms import read_tree  # noqa: E402
 from evobt.rng import RandomStream  # noqa: E402
 from evobt.sims.mujoco import controllers  # noqa: E402
 from evobt.sims.mujoco.episode import mujoco_episode, play_mujoco  # noqa: E402
-from evobt.sims.mujoco.robot import FINGER_OPEN_M, HEAD_DOWN_RAD, HEAD_UP_RAD, TUCKED  # noqa: E402
+from evobt.sims.mujoco.robot import HEAD_DOWN_RAD, HEAD_UP_RAD, TUCKED  # noqa: E402
 from evobt.sims.mujoco.scene import CUBE_HALF_M, TABLE_TOP_M, pose_yaw  # noqa: E402
-from evobt.sims.mujoco.world import MujocoWorld  # noqa: E402
+from evobt.sims.mujoco.world import GOAL_TOLERANCE_M, MujocoWorld  # noqa: E402
 from evobt.tasks.pickplace import world as layout  # noqa: E402
 from evobt.tasks.pickplace.behaviors import VOCABULARY  # noqa: E402
 from evobt.tasks.pickplace.faults import fault_level  # noqa: E402
@@ -51,11 +52,11 @@ def resting_on_table(w: MujocoWorld) -> bool:
     return abs(w.cube_position(0)[2] - (TABLE_TOP_M + CUBE_HALF_M)) < 0.01
 
 
-def test_a_grasp_holds_only_by_friction() -> None:
+def test_a_grasp_holds_until_the_gripper_opens() -> None:
     w = world_at_pick_table()
     assert finish(w, controllers.pick(w, slip=False))
     assert w.held_cube() == 0 and w.cube_position(0)[2] > TABLE_TOP_M + 0.08
-    w.robot.set_fingers(FINGER_OPEN_M)
+    w.open_gripper()
     for _ in range(40):
         w.advance()
     assert w.held_cube() is None and resting_on_table(w)
@@ -156,3 +157,46 @@ def test_compiled_ray_casting_gives_the_numpy_ranges_bit_for_bit() -> None:
     compiled = ranges.expected(poses, localisation.SCAN_ANGLES)
     assert np.array_equal(compiled, ranges.numpy_ranges(poses, localisation.SCAN_ANGLES))
     assert (compiled == 0).any() and (compiled == localisation.MAX_RANGE_M).any()
+
+
+def test_a_held_cube_stays_in_the_grasp_through_localisation_sweeps() -> None:
+    """Three full turns of the base with the cube in hand: friction alone let it creep out
+    of the pads (4 cm, then it fell); the grasp holds it where it was picked."""
+    w = world_at_pick_table()
+    assert finish(w, controllers.pick(w, slip=False))
+    hand = w.model.body("hand").id
+
+    def offset() -> float:
+        return float(np.linalg.norm(w.cube_position(0) - w.data.xpos[hand]))
+
+    before = offset()
+    for _ in range(3):
+        w.run(controllers.localise(w, glare=False), 30.0)
+    assert w.held_cube() == 0
+    assert abs(offset() - before) < 0.002
+
+
+def test_a_place_aims_at_the_goal_and_beside_the_cubes_already_there() -> None:
+    goal = (layout.CUBE_GOAL[0], layout.CUBE_GOAL[1])
+    base = (goal[0] - 0.6, goal[1])
+
+    def landing(spot: tuple[float, float], held: tuple[float, float]) -> tuple[float, float]:
+        angle, further = spot
+        dx, dy = held[0] - base[0], held[1] - base[1]
+        scale = (math.hypot(dx, dy) + further) / math.hypot(dx, dy)
+        c, s = math.cos(angle) * scale, math.sin(angle) * scale
+        return base[0] + c * dx - s * dy, base[1] + s * dx + c * dy
+
+    held = (goal[0], goal[1] + 0.04)
+    alone = controllers.place_spot(base, held, [], goal)
+    assert alone is not None and math.dist(landing(alone, held), goal) < 0.01
+    at_table = controllers.place_spot(base, held, [], held)
+    assert at_table == (0.0, 0.0)
+    placed = [(goal[0], goal[1] + 0.065), (goal[0], goal[1] - 0.065), goal]
+    third = controllers.place_spot(base, goal, placed, goal)
+    assert third is not None
+    spot = landing(third, goal)
+    assert all(math.dist(spot, other) > controllers.PLACE_CLEARANCE_M for other in placed)
+    assert math.dist(spot, goal) < GOAL_TOLERANCE_M - 0.02
+    crowded = [(goal[0] + dx, goal[1] + dy) for dx in (0.0, 0.035, 0.065) for dy in (-0.065, -0.035, 0.0, 0.035, 0.065)]
+    assert controllers.place_spot(base, goal, crowded, goal) is None

@@ -16,7 +16,6 @@ from evobt.sims.mujoco.localisation import wrap
 from evobt.sims.mujoco.planning import plan
 from evobt.sims.mujoco.robot import (
     FINGER_CLOSED_M,
-    FINGER_OPEN_M,
     GRASP_OFFSET_M,
     GRIP_FORCE_N,
     HEAD_DOWN_RAD,
@@ -25,6 +24,7 @@ from evobt.sims.mujoco.robot import (
 )
 from evobt.sims.mujoco.scene import CUBE_HALF_M, TABLE_TOP_M
 from evobt.sims.mujoco.world import CONTROL_DT, Controller, MujocoWorld
+from evobt.tasks.pickplace import world as world_layout
 
 SPEED = 0.3
 TURN_RATE = 0.8
@@ -39,7 +39,9 @@ SWEEP_SCAN_S = 0.5
 LIFT_M = 0.1
 CLEAR_REACH_M = 0.15
 CLEAR_LIFT_M = 0.05
-PLACE_SHIFTS_M = ((0.0, 0.0), (0.065, 0.0), (-0.065, 0.0), (0.0, 0.065), (0.065, 0.065), (-0.065, 0.065))
+PLACE_SIDES_M = (0.0, 0.035, -0.035, 0.065, -0.065)
+PLACE_FURTHER_M = (0.0, 0.035, 0.065)
+GOAL_IN_VIEW_M = 0.25
 PLACE_CLEARANCE_M = 0.065
 
 
@@ -91,7 +93,7 @@ def arm_to(world: MujocoWorld, target: ArmPose, name: str) -> Controller:
     """An arm configuration: the gripper opens first (so a held cube is let go); an extended hand
     rises a little, then the reach changes, then the lift, so the hand never sweeps through
     what lies on a table."""
-    world.robot.set_fingers(FINGER_OPEN_M)
+    world.open_gripper()
     world.grasped = None
     world.arm_mode = None
     for _ in periods(0.3):
@@ -150,7 +152,7 @@ def navigate(world: MujocoWorld, target: tuple[float, float], yaw: float, faults
         return False
     length = sum(math.dist(a, b) for a, b in zip([(x, y), *path[:-1]], path, strict=True))
     if faults.drop and world.held_cube() is not None:
-        robot.set_fingers(FINGER_OPEN_M)
+        world.open_gripper()
         for _ in periods(0.6):
             yield
         world.grasped = None
@@ -242,7 +244,7 @@ def pick(world: MujocoWorld, slip: bool) -> Controller:
     reach = forward - GRASP_OFFSET_M
     if not 0.1 < reach < 0.58:
         return False
-    robot.set_fingers(FINGER_OPEN_M)
+    world.open_gripper()
     grasp_height = height + 0.008
     yield from _arm_path(world, ArmPose(grasp_height, 0.0))
     yield from _arm_path(world, ArmPose(grasp_height, reach))
@@ -258,10 +260,10 @@ def pick(world: MujocoWorld, slip: bool) -> Controller:
     held = lifted and world.pinched_cube() == cube
     robot.set_grip_force(GRIP_FORCE_N)
     if held:
-        world.grasped = cube
+        world.grasp(cube)
         world.arm_mode = "pick"
         return True
-    robot.set_fingers(FINGER_OPEN_M)
+    world.open_gripper()
     yield from _arm_path(world, ArmPose(robot.arm().lift, 0.0))
     back = yield from _arm_path(world, TUCKED)
     world.arm_mode = "tuck" if back else None
@@ -278,29 +280,62 @@ def _surface_below(world: MujocoWorld, cube: int) -> float:
     return distance - CUBE_HALF_M if distance >= 0 else math.inf
 
 
+def _goal_as_seen(world: MujocoWorld, held: np.ndarray) -> tuple[float, float]:
+    """Where to aim the held cube: the goal, as the robot believes it lies from its estimate,
+    when that is right below the hand; anywhere else (a pick table), the hand's own spot."""
+    x, y, yaw = world.robot.pose()
+    ex, ey, eyaw = world.filter.estimate()
+    gx, gy, _ = world_layout.CUBE_GOAL
+    ahead = (gx - ex) * math.cos(eyaw) + (gy - ey) * math.sin(eyaw)
+    left = -(gx - ex) * math.sin(eyaw) + (gy - ey) * math.cos(eyaw)
+    goal = (x + ahead * math.cos(yaw) - left * math.sin(yaw), y + ahead * math.sin(yaw) + left * math.cos(yaw))
+    return goal if math.dist(goal, held[:2]) < GOAL_IN_VIEW_M else (float(held[0]), float(held[1]))
+
+
+def place_spot(
+    base: tuple[float, float], held: tuple[float, float], others: list[tuple[float, float]], aim: tuple[float, float]
+) -> tuple[float, float] | None:
+    """Where to set a held cube down, as (turn of the base in radians, extra reach in metres):
+    of the spots a small turn (sideways) and a longer reach (away) give, the one nearest
+    ``aim`` that keeps clear of ``others``; None when every spot is taken."""
+    dx, dy = held[0] - base[0], held[1] - base[1]
+    radius = math.hypot(dx, dy)
+    best: tuple[float, float, float] | None = None
+    for further in PLACE_FURTHER_M:
+        for side in PLACE_SIDES_M:
+            angle = side / radius
+            scale = (radius + further) / radius
+            c, s = math.cos(angle) * scale, math.sin(angle) * scale
+            spot = (base[0] + c * dx - s * dy, base[1] + s * dx + c * dy)
+            if all(math.dist(spot, other) > PLACE_CLEARANCE_M for other in others):
+                miss = math.dist(spot, aim)
+                if best is None or miss < best[0]:
+                    best = (miss, angle, further)
+    return None if best is None else (best[1], best[2])
+
+
+def _partly_seen(world: MujocoWorld, cube: int) -> bool:
+    """Whether the head camera sees any of the cube's top: the held cube hides the centre of a
+    cube set down just beyond it, not the whole of it."""
+    centre = world.cube_position(cube)
+    inset = 0.7 * CUBE_HALF_M
+    points = [centre] + [centre + np.array([sx * inset, sy * inset, 0.9 * CUBE_HALF_M])
+                         for sx in (-1, 1) for sy in (-1, 1)]
+    return any(world.robot.sees(point, world.cube_geoms[cube]) for point in points)
+
+
 def _make_room(world: MujocoWorld, cube: int) -> Controller:
-    """Choose where to set the held cube down beside, not onto, cubes the camera sees there:
-    a small turn of the base moves it sideways, a longer reach moves it away. Returns the
-    extra reach."""
+    """Turn the base to the place spot chosen beside the cubes the camera sees there. Returns
+    the extra reach."""
     robot = world.robot
     x, y, _ = robot.pose()
     held = world.cube_position(cube)
-    others = [
-        world.cube_position(k)[:2]
-        for k in range(len(world.cubes))
-        if k != cube and robot.sees(world.cube_position(k), world.cube_geoms[k])
-    ]
-    dx, dy = held[0] - x, held[1] - y
-    radius = math.hypot(dx, dy)
-    for side, further in PLACE_SHIFTS_M:
-        angle = side / radius
-        scale = (radius + further) / radius
-        c, s = math.cos(angle) * scale, math.sin(angle) * scale
-        spot = (x + c * dx - s * dy, y + s * dx + c * dy)
-        if all(math.dist(spot, other) > PLACE_CLEARANCE_M for other in others):
-            break
-    else:
+    seen = [world.cube_position(k) for k in range(len(world.cubes)) if k != cube and _partly_seen(world, k)]
+    others = [(float(p[0]), float(p[1])) for p in seen]
+    spot = place_spot((x, y), (float(held[0]), float(held[1])), others, _goal_as_seen(world, held))
+    if spot is None:
         return 0.0
+    angle, further = spot
     start = robot.pose()[2]
     for _ in periods(3.0):
         error = wrap(start + angle - robot.pose()[2])
@@ -328,7 +363,7 @@ def place(world: MujocoWorld, jam: bool) -> Controller:
         yield from _arm_path(world, ArmPose(arm.lift, arm.reach + further))
     yield from _arm_path(world, ArmPose(arm.lift - drop + 0.004, arm.reach + further))
     if not jam:
-        robot.set_fingers(FINGER_OPEN_M)
+        world.open_gripper()
     for _ in periods(0.6):
         yield
     if world.pinched_cube() is not None:

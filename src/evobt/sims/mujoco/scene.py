@@ -26,6 +26,8 @@ WALL_HEIGHT_M = 1.2
 STATIC_GROUP = 0
 CUBE_GROUP = 2
 CUBE_MASS_KG = 0.1
+GRASP_WELD = "grasp"
+"""Name prefix of the welds that hold a grasped cube to the hand (one per cube, all off at start)."""
 
 
 @dataclass(frozen=True)
@@ -113,6 +115,9 @@ def build_mjcf(cube_spawns: list[int]) -> str:
     gx, gy, _ = world.CUBE_GOAL
     statics = "\n    ".join(_box_geom(box) for box in LAYOUT)
     cubes = "\n    ".join(_cube_body(k, world.CUBE_SPAWNS[spawn]) for k, spawn in enumerate(cube_spawns))
+    welds = "\n    ".join(
+        f'<weld name="{GRASP_WELD}{k}" body1="hand" body2="cube{k}" active="false"/>' for k in range(len(cube_spawns))
+    )
     cx, cy = (ROOM_X[0] + ROOM_X[1]) / 2, (ROOM_Y[0] + ROOM_Y[1]) / 2
     fx, fy = (ROOM_X[1] - ROOM_X[0]) / 2 + 0.5, (ROOM_Y[1] - ROOM_Y[0]) / 2 + 0.5
     return f"""<mujoco model="evobt_pickplace">
@@ -138,6 +143,9 @@ def build_mjcf(cube_spawns: list[int]) -> str:
     {cubes}
     {robot_body_xml()}
   </worldbody>
+  <equality>
+    {welds}
+  </equality>
   {robot_actuators_xml()}
 </mujoco>
 """

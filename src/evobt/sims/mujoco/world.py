@@ -18,8 +18,8 @@ from evobt.rng import RandomStream
 from evobt.sims.mujoco.faults import FaultInjector
 from evobt.sims.mujoco.lib import load_mujoco
 from evobt.sims.mujoco.localisation import MAX_RANGE_M, SCAN_ANGLES, ParticleFilter, RangeMap
-from evobt.sims.mujoco.robot import HEAD_DOWN_RAD, STRETCHED, Robot
-from evobt.sims.mujoco.scene import CUBE_HALF_M, LAYOUT, TABLE_TOP_M, build_mjcf, pose_yaw
+from evobt.sims.mujoco.robot import FINGER_OPEN_M, HEAD_DOWN_RAD, STRETCHED, Robot
+from evobt.sims.mujoco.scene import CUBE_HALF_M, GRASP_WELD, LAYOUT, TABLE_TOP_M, build_mjcf, pose_yaw
 from evobt.tasks.pickplace import world
 from evobt.tasks.pickplace.faults import FaultLevel
 
@@ -43,6 +43,8 @@ class MujocoWorld:
         self.cubes = [int(self.model.body(f"cube{k}").id) for k in range(len(cube_spawns))]
         self.cube_geoms = [int(self.model.geom(f"cube{k}").id) for k in range(len(cube_spawns))]
         self._cube_index = {geom: cube for cube, geom in enumerate(self.cube_geoms)}
+        self._welds = [int(self.model.equality(f"{GRASP_WELD}{k}").id) for k in range(len(cube_spawns))]
+        self._hand = int(self.model.body("hand").id)
         sx, sy = world.POSES[world.SPAWN]
         self.robot.set_pose(sx, sy, pose_yaw(world.SPAWN))
         self.data.qpos[self.robot.qpos["arm_lift"]] = STRETCHED.lift
@@ -124,6 +126,34 @@ class MujocoWorld:
             if len(pads) == 2:
                 return cube
         return None
+
+    def grasp(self, cube: int) -> None:
+        """Hold ``cube`` where the pads have it, rigidly, until the gripper opens.
+
+        Friction alone lets a pinched cube creep along the pads whenever the base turns
+        (about 1.7 mm/s at a localisation sweep's 0.8 rad/s, whatever the grip force,
+        friction coefficient, cone or solver iterations: an artefact of integrating soft
+        contacts, not of the grip), so after three sweeps the cube falls out. A real grip
+        of 6 N does not let a 0.1 kg cube go at 0.04 N of centripetal load; the weld holds
+        it as that grip would."""
+        mj, weld = self.mj, self._welds[cube]
+        body = self.cubes[cube]
+        hand_rotation = self.data.xmat[self._hand].reshape(3, 3)
+        relative = hand_rotation.T @ (self.data.xpos[body] - self.data.xpos[self._hand])
+        inverse, turn = np.zeros(4), np.zeros(4)
+        mj.mju_negQuat(inverse, self.data.xquat[self._hand])
+        mj.mju_mulQuat(turn, inverse, self.data.xquat[body])
+        self.model.eq_data[weld, :3] = 0.0
+        self.model.eq_data[weld, 3:6] = relative
+        self.model.eq_data[weld, 6:10] = turn
+        self.model.eq_data[weld, 10] = 1.0
+        self.data.eq_active[weld] = 1
+        self.grasped = cube
+
+    def open_gripper(self) -> None:
+        """Open the fingers; whatever the hand held is let go."""
+        self.robot.set_fingers(FINGER_OPEN_M)
+        self.data.eq_active[:] = 0
 
     def held_cube(self) -> int | None:
         """The grasped cube while the pads still pinch it: a grasp is established by lifting, and
