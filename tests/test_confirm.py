@@ -111,6 +111,21 @@ class Rushed(Sweeping):
         return outcome
 
 
+class Swept(Sweeping):
+    """Where every episode fails unless the head is up before the first sweep (``up``
+    before ``localise``) and the tree is as long as Fig. 1: only an exchange of the two
+    does it, and the state machine plays the two orders all but alike."""
+
+    name = "swept"
+
+    def score_episode(self, tree, faults: str, stream: RandomStream) -> EpisodeOutcome:  # type: ignore[no-untyped-def]
+        outcome = self.machine.score_episode(tree, faults, stream)
+        actions = [token for token in tree if token in self.vocabulary.actions]
+        if len(tree) != len(FIG1) or actions[:2] != ["up", "localise"]:
+            return EpisodeOutcome(outcome.fitness - 500.0, False, outcome.time, outcome.ticks)
+        return outcome
+
+
 def confirming(**values: object):
     config = make_config({"faults": "stoch3", "confirm_in": "test_confirm:Sweeping", "confirm_in_episodes": 10,
                           "workers": 1, **values})
@@ -204,6 +219,27 @@ def test_a_repair_may_put_an_action_that_stands_twice_at_one_place() -> None:
     assert result.holds and result.repaired and result.chosen.tree == FIG1
     # without relocations every edit tried fails alike, so no round comes closer
     assert all(not checked.holds(config.confirm_in_slack) for checked in result.tried[:-1])
+
+
+def test_a_repair_may_exchange_two_neighbouring_actions() -> None:
+    config, task, checker = confirming(confirm_in="test_confirm:Swept")
+    swapped = FIG1[:3] + ("up", "localise") + FIG1[5:]
+    confirmer = Confirmer(config, task, "auto", lambda text: None)
+    try:
+        edits = ranked_edits(confirmer, FIG1, checker, task.pools[config.pool].vocabulary, set())
+    finally:
+        confirmer.close()
+    assert swapped in edits
+    result = confirm_in_detail(config, task, [FIG1], checker)
+    assert result.holds and result.repaired and result.chosen.tree == swapped
+
+
+def test_a_round_where_no_try_comes_closer_goes_on_until_its_budget_is_spent() -> None:
+    config, task, checker = confirming(confirm_in="test_confirm:Hopeless", confirm_in_repair_episodes=120)
+    result = confirm_in_detail(config, task, [FIG1], checker)
+    repairs = result.tried[1:]
+    # more tries than a round's 20, each given up after its first chunk
+    assert len(repairs) == 120 // CHUNK > 20
 
 
 def test_edits_that_behave_alike_are_tried_once() -> None:

@@ -8,11 +8,12 @@ one edit from its starting tree (:func:`evobt.gp.racing.neighbours.neighbours`),
 that add a guarded action, a condition and an action in a new branch such as
 ``f( have_block? tuck )`` (:func:`~evobt.gp.racing.neighbours.guarded_branches`: "tuck
 unless holding a cube" before a turn of the base keeps the arm off the table, and no
-single leaf added says that), and those that put an action standing at several places at
+single leaf added says that), those that put an action standing at several places at
 one place (:func:`~evobt.gp.racing.neighbours.relocations`: a second ``localise`` first
 run with a cube in hand, moved to the start and the other copy dropped, which no single
-edit does), that the structural rules allow, and screens them on :data:`REPAIR_SCREEN`
-state-machine episodes at the run's level:
+edit does) and the swaps of neighbouring children (``tuck`` before ``localise``, so that
+a sweep after a place starts with the arm drawn in), that the structural rules allow,
+and screens them on :data:`REPAIR_SCREEN` state-machine episodes at the run's level:
 
 - an edit whose success there is lower than the starting tree's by more than the slack
   is dropped (a broken tree fails in both simulators alike, so it would hold);
@@ -20,18 +21,21 @@ state-machine episodes at the run's level:
   completion, episode by episode), only the best is kept: the tries are not spent on
   copies of one harmless edit, such as a second ``tuck`` after a ``tuck``. Kinds are kept
   apart because what the state machine cannot tell apart is what the repair looks for: a
-  relocation that plays there exactly as a removal may differ in the detailed simulator;
-- the rest are tried best first, removals, guarded actions, relocations and other edits
-  taking turns: what the state machine misses is most often a step too many, whose
+  relocation that plays there exactly as a removal may differ in the detailed simulator.
+  Every swap is kept (:data:`SWAPS`);
+- the rest are tried best first, removals, guarded actions, relocations, swaps and other
+  edits taking turns: what the state machine misses is most often a step too many, whose
   removal it rates lower, a precaution it has no use for, which costs length there, or
   an action run where it does no harm there.
 
 A try is played as a candidate is, given up as soon as it cannot hold. The first that
 holds, and keeps the state-machine success of the tree being repaired within the slack
-at every level, is the repair. When a round of :data:`REPAIR_TRIES` has none, the next
-starts from its try that came closest (its worst level nearest its state-machine rate),
-for up to :data:`REPAIR_ROUNDS` rounds, so a hazard that takes two edits can be removed;
-the search ends when ``confirm_in_repair_episodes`` detailed episodes are spent.
+at every level, is the repair. After :data:`REPAIR_TRIES` tries of a round, the next
+round starts from its try that came closest (its worst level nearest its state-machine
+rate), for up to :data:`REPAIR_ROUNDS` rounds, so a hazard that takes two edits can be
+removed; while no try has come closer than its start, a round goes on down its list (a
+hazard one edit removes, where every other edit fails alike, may rank anywhere there).
+The search ends when ``confirm_in_repair_episodes`` detailed episodes are spent.
 """
 
 from __future__ import annotations
@@ -42,7 +46,7 @@ from itertools import zip_longest
 
 from evobt.genome.tokens import Tree, Vocabulary
 from evobt.gp.cache import on_common_episodes
-from evobt.gp.racing.neighbours import guarded_branches, neighbours, relocations
+from evobt.gp.racing.neighbours import guarded_branches, neighbours, relocations, swaps
 from evobt.gp.racing.simplify import removals
 from evobt.gp.structure import StructureChecker
 from evobt.learn.detailed_play import Checked, Confirmer
@@ -55,6 +59,10 @@ REPAIR_TRIES = 20
 REPAIR_ROUNDS = 3
 """Rounds of edits: a repair is up to this many edits from the tree it repairs."""
 REPAIR_SALT = 0x2E_9A_12_00
+SWAPS = 3
+"""The kind of edit (its place in :func:`ranked_edits`' list) that exchanges neighbouring
+children. Each swap is its own try: two actions that both succeed in the state machine
+play alike there in either order, so every swap of them comes out like every other."""
 
 
 def repair(confirmer: Confirmer, broken: Checked, checker: StructureChecker, tried: list[Checked]) -> Checked | None:
@@ -68,9 +76,11 @@ def repair(confirmer: Confirmer, broken: Checked, checker: StructureChecker, tri
     for round_number in range(1, REPAIR_ROUNDS + 1):
         options = ranked_edits(confirmer, start.tree, checker, vocabulary, seen)
         round_tried: list[Checked] = []
-        for number, option in enumerate(options[:REPAIR_TRIES], start=1):
+        for number, option in enumerate(options, start=1):
             if confirmer.detailed_episodes - spent_before >= config.confirm_in_repair_episodes:
                 return None
+            if len(round_tried) >= REPAIR_TRIES and _closer(round_tried, start):
+                break
             seen.add(option)
             checked = confirmer.in_machine(option)
             if not checked.keeps(broken, confirmer.slack):
@@ -80,23 +90,28 @@ def repair(confirmer: Confirmer, broken: Checked, checker: StructureChecker, tri
             round_tried.append(checked)
             if checked.holds(confirmer.slack):
                 return checked
-        closest = max(round_tried, key=Checked.margin, default=None)
-        if closest is None or closest.margin() <= start.margin():
+        if not _closer(round_tried, start):
             return None
-        start = closest
+        start = max(round_tried, key=Checked.margin)
     return None
+
+
+def _closer(round_tried: list[Checked], start: Checked) -> bool:
+    """Whether a try of the round came closer to holding than the tree it started from."""
+    return any(checked.margin() > start.margin() for checked in round_tried)
 
 
 def ranked_edits(
     confirmer: Confirmer, tree: Tree, checker: StructureChecker, vocabulary: Vocabulary, seen: set[Tree]
 ) -> list[Tree]:
     """The valid edits of ``tree`` not yet tried that keep its success on the screening
-    episodes within the slack, one per kind and behaviour there: removals, guarded actions
-    added, relocations and other edits in turn, each kind best first."""
+    episodes within the slack, one per kind and behaviour there (every swap): removals,
+    guarded actions added, relocations, swaps and other edits in turn, each kind best first."""
     kinds = [
         removals(tree),
         guarded_branches(tree, sorted(vocabulary.conditions), sorted(vocabulary.actions)),
         relocations(tree),
+        swaps(tree),
         neighbours(tree, vocabulary.leaves),
     ]
     kind_of: dict[Tree, int] = {}
@@ -106,9 +121,10 @@ def ranked_edits(
                 kind_of.setdefault(option, number)
     screened = screen(confirmer, [tree, *kind_of])
     floor = screened[0].successes - confirmer.slack * REPAIR_SCREEN
-    best: dict[tuple[int, Behaviour], Screened] = {}
+    best: dict[tuple[int, Behaviour | Tree], Screened] = {}
     for one in screened[1:]:
-        key = (kind_of[one.tree], one.behaviour)
+        kind = kind_of[one.tree]
+        key = (kind, one.tree if kind == SWAPS else one.behaviour)
         if one.successes >= floor and (key not in best or one.mean > best[key].mean):
             best[key] = one
     ranked: list[list[Tree]] = [[] for _ in kinds]
