@@ -57,7 +57,7 @@ class MujocoWorld:
         self.manipulating = False
         self.moving = False
         self.grasped: int | None = None
-        """The cube a pick lifted off its support; it stays held while both pads touch it."""
+        """The cube a pick lifted off its support; the hand holds it until the gripper opens."""
         self.arm_mode: str | None = "stretch"
         """The named configuration the arm last reached (the state machine's arm state)."""
         self.visited = [False, False, False]
@@ -156,8 +156,8 @@ class MujocoWorld:
         self.data.eq_active[:] = 0
 
     def held_cube(self) -> int | None:
-        """The grasped cube while the pads still pinch it: a grasp is established by lifting, and
-        lost as soon as the cube slips out."""
+        """The grasped cube while the pads pinch it: a grasp is established by lifting, and
+        held (:meth:`grasp`) until the gripper opens."""
         if self.grasped is None or self.pinched_cube() != self.grasped:
             return None
         return self.grasped
