@@ -181,11 +181,7 @@ def test_a_place_aims_at_the_goal_and_beside_the_cubes_already_there() -> None:
     base = (goal[0] - 0.6, goal[1])
 
     def landing(spot: tuple[float, float], held: tuple[float, float]) -> tuple[float, float]:
-        angle, further = spot
-        dx, dy = held[0] - base[0], held[1] - base[1]
-        scale = (math.hypot(dx, dy) + further) / math.hypot(dx, dy)
-        c, s = math.cos(angle) * scale, math.sin(angle) * scale
-        return base[0] + c * dx - s * dy, base[1] + s * dx + c * dy
+        return controllers.landing_spot(base, held, *spot)
 
     held = (goal[0], goal[1] + 0.04)
     alone = controllers.place_spot(base, held, [], goal)

@@ -214,12 +214,25 @@ def _cube_in_view(world: MujocoWorld) -> int | None:
     return min(seen)[1] if seen else None
 
 
+def _into_frame(point: tuple[float, float], pose: tuple[float, float, float]) -> tuple[float, float]:
+    """``point`` as (ahead, left) of a base standing at ``pose`` (x, y, yaw)."""
+    x, y, yaw = pose
+    dx, dy = point[0] - x, point[1] - y
+    return dx * math.cos(yaw) + dy * math.sin(yaw), -dx * math.sin(yaw) + dy * math.cos(yaw)
+
+
+def _out_of_frame(local: tuple[float, float], pose: tuple[float, float, float]) -> tuple[float, float]:
+    """The world point that lies (ahead, left) of a base standing at ``pose``."""
+    x, y, yaw = pose
+    ahead, left = local
+    return x + ahead * math.cos(yaw) - left * math.sin(yaw), y + ahead * math.sin(yaw) + left * math.cos(yaw)
+
+
 def _cube_in_base_frame(world: MujocoWorld, cube: int) -> tuple[float, float, float]:
     """The camera's measurement of the cube, in the base frame (a few millimetres of noise)."""
-    x, y, yaw = world.robot.pose()
     position = world.cube_position(cube) + world.rng.normal(0.0, 0.003, 3)
-    dx, dy = position[0] - x, position[1] - y
-    return dx * math.cos(yaw) + dy * math.sin(yaw), -dx * math.sin(yaw) + dy * math.cos(yaw), float(position[2])
+    forward, side = _into_frame((position[0], position[1]), world.robot.pose())
+    return forward, side, float(position[2])
 
 
 def pick(world: MujocoWorld, slip: bool) -> Controller:
@@ -283,13 +296,21 @@ def _surface_below(world: MujocoWorld, cube: int) -> float:
 def _goal_as_seen(world: MujocoWorld, held: np.ndarray) -> tuple[float, float]:
     """Where to aim the held cube: the goal, as the robot believes it lies from its estimate,
     when that is right below the hand; anywhere else (a pick table), the hand's own spot."""
-    x, y, yaw = world.robot.pose()
-    ex, ey, eyaw = world.filter.estimate()
     gx, gy, _ = world_layout.CUBE_GOAL
-    ahead = (gx - ex) * math.cos(eyaw) + (gy - ey) * math.sin(eyaw)
-    left = -(gx - ex) * math.sin(eyaw) + (gy - ey) * math.cos(eyaw)
-    goal = (x + ahead * math.cos(yaw) - left * math.sin(yaw), y + ahead * math.sin(yaw) + left * math.cos(yaw))
+    goal = _out_of_frame(_into_frame((gx, gy), world.filter.estimate()), world.robot.pose())
     return goal if math.dist(goal, held[:2]) < GOAL_IN_VIEW_M else (float(held[0]), float(held[1]))
+
+
+def landing_spot(
+    base: tuple[float, float], held: tuple[float, float], angle: float, further: float
+) -> tuple[float, float]:
+    """Where a held cube comes down after the base turns by ``angle`` and the arm reaches
+    ``further``."""
+    dx, dy = held[0] - base[0], held[1] - base[1]
+    radius = math.hypot(dx, dy)
+    scale = (radius + further) / radius
+    c, s = math.cos(angle) * scale, math.sin(angle) * scale
+    return base[0] + c * dx - s * dy, base[1] + s * dx + c * dy
 
 
 def place_spot(
@@ -298,15 +319,12 @@ def place_spot(
     """Where to set a held cube down, as (turn of the base in radians, extra reach in metres):
     of the spots a small turn (sideways) and a longer reach (away) give, the one nearest
     ``aim`` that keeps clear of ``others``; None when every spot is taken."""
-    dx, dy = held[0] - base[0], held[1] - base[1]
-    radius = math.hypot(dx, dy)
+    radius = math.hypot(held[0] - base[0], held[1] - base[1])
     best: tuple[float, float, float] | None = None
     for further in PLACE_FURTHER_M:
         for side in PLACE_SIDES_M:
             angle = side / radius
-            scale = (radius + further) / radius
-            c, s = math.cos(angle) * scale, math.sin(angle) * scale
-            spot = (base[0] + c * dx - s * dy, base[1] + s * dx + c * dy)
+            spot = landing_spot(base, held, angle, further)
             if all(math.dist(spot, other) > PLACE_CLEARANCE_M for other in others):
                 miss = math.dist(spot, aim)
                 if best is None or miss < best[0]:
@@ -314,10 +332,9 @@ def place_spot(
     return None if best is None else (best[1], best[2])
 
 
-def _partly_seen(world: MujocoWorld, cube: int) -> bool:
-    """Whether the head camera sees any of the cube's top: the held cube hides the centre of a
-    cube set down just beyond it, not the whole of it."""
-    centre = world.cube_position(cube)
+def _partly_seen(world: MujocoWorld, cube: int, centre: np.ndarray) -> bool:
+    """Whether the head camera sees any of the top of ``cube`` (centred at ``centre``): the
+    held cube hides the centre of a cube set down just beyond it, not the whole of it."""
     inset = 0.7 * CUBE_HALF_M
     points = [centre] + [centre + np.array([sx * inset, sy * inset, 0.9 * CUBE_HALF_M])
                          for sx in (-1, 1) for sy in (-1, 1)]
@@ -330,8 +347,11 @@ def _make_room(world: MujocoWorld, cube: int) -> Controller:
     robot = world.robot
     x, y, _ = robot.pose()
     held = world.cube_position(cube)
-    seen = [world.cube_position(k) for k in range(len(world.cubes)) if k != cube and _partly_seen(world, k)]
-    others = [(float(p[0]), float(p[1])) for p in seen]
+    others = []
+    for k in range(len(world.cubes)):
+        position = world.cube_position(k)
+        if k != cube and _partly_seen(world, k, position):
+            others.append((float(position[0]), float(position[1])))
     spot = place_spot((x, y), (float(held[0]), float(held[1])), others, _goal_as_seen(world, held))
     if spot is None:
         return 0.0
