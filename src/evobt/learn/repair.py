@@ -22,7 +22,8 @@ and screens them on :data:`REPAIR_SCREEN` state-machine episodes at the run's le
   copies of one harmless edit, such as a second ``tuck`` after a ``tuck``. Kinds are kept
   apart because what the state machine cannot tell apart is what the repair looks for: a
   relocation that plays there exactly as a removal may differ in the detailed simulator.
-  Every swap is kept (:data:`SWAPS`);
+  Every swap is kept: two actions that both succeed in the state machine play alike
+  there in either order, so every swap of them would come out like every other;
 - the rest are tried best first, removals, guarded actions, relocations, swaps and other
   edits taking turns: what the state machine misses is most often a step too many, whose
   removal it rates lower, a precaution it has no use for, which costs length there, or
@@ -59,10 +60,6 @@ REPAIR_TRIES = 20
 REPAIR_ROUNDS = 3
 """Rounds of edits: a repair is up to this many edits from the tree it repairs."""
 REPAIR_SALT = 0x2E_9A_12_00
-SWAPS = 3
-"""The kind of edit (its place in :func:`ranked_edits`' list) that exchanges neighbouring
-children. Each swap is its own try: two actions that both succeed in the state machine
-play alike there in either order, so every swap of them comes out like every other."""
 
 
 def repair(confirmer: Confirmer, broken: Checked, checker: StructureChecker, tried: list[Checked]) -> Checked | None:
@@ -107,15 +104,15 @@ def ranked_edits(
     """The valid edits of ``tree`` not yet tried that keep its success on the screening
     episodes within the slack, one per kind and behaviour there (every swap): removals,
     guarded actions added, relocations, swaps and other edits in turn, each kind best first."""
-    kinds = [
-        removals(tree),
-        guarded_branches(tree, sorted(vocabulary.conditions), sorted(vocabulary.actions)),
-        relocations(tree),
-        swaps(tree),
-        neighbours(tree, vocabulary.leaves),
+    kinds = [  # (edits, whether edits of the kind that play alike are tried once)
+        (removals(tree), True),
+        (guarded_branches(tree, sorted(vocabulary.conditions), sorted(vocabulary.actions)), True),
+        (relocations(tree), True),
+        (swaps(tree), False),
+        (neighbours(tree, vocabulary.leaves), True),
     ]
     kind_of: dict[Tree, int] = {}
-    for number, edits in enumerate(kinds):
+    for number, (edits, _) in enumerate(kinds):
         for option in edits:
             if option not in seen and option != tree and checker.is_valid(option):
                 kind_of.setdefault(option, number)
@@ -124,7 +121,7 @@ def ranked_edits(
     best: dict[tuple[int, Behaviour | Tree], Screened] = {}
     for one in screened[1:]:
         kind = kind_of[one.tree]
-        key = (kind, one.tree if kind == SWAPS else one.behaviour)
+        key = (kind, one.behaviour if kinds[kind][1] else one.tree)
         if one.successes >= floor and (key not in best or one.mean > best[key].mean):
             best[key] = one
     ranked: list[list[Tree]] = [[] for _ in kinds]
