@@ -1,6 +1,7 @@
 """Confirmation in a detailed simulator (``confirm_in``): the final candidates played there
-too, given up as soon as they cannot hold, the first that holds reported, a repair of up
-to a few edits when none does, and what final.json records.
+too, given up as soon as they cannot hold, the first that holds clearly reported, a repair
+of up to a few edits when none does, the tree that lost least when every one holds only at
+the line, and what final.json records.
 
 The detailed simulator here is a task of the tests' own, the paper's task where a tree
 with two ``localise`` leaves never completes (as a second turn of the base sweeps the
@@ -20,7 +21,7 @@ from evobt.gp.racing.neighbours import neighbours
 from evobt.gp.structure import StructureChecker
 from evobt.learn import learn
 from evobt.learn.confirm import confirm_in_detail
-from evobt.learn.detailed_play import CHUNK, Confirmer, Side, levels_checked, successes_needed, verdict
+from evobt.learn.detailed_play import CHUNK, Checked, Confirmer, Side, levels_checked, successes_needed, verdict
 from evobt.learn.repair import distinct, ranked_edits, screen
 from evobt.rng import RandomStream
 from evobt.tasks.base import EpisodeOutcome
@@ -126,6 +127,35 @@ class Swept(Sweeping):
         return outcome
 
 
+class Slipping(Sweeping):
+    """Where a tree fails an episode a quarter of the time unless it tucks the arm before
+    anything else (Careless's guard), and then never: with a slack of 0.3 an unguarded tree
+    holds, at the line."""
+
+    name = "slipping"
+    SLIP = 0.25
+    SLIP_GUARDED = 0.0
+
+    def score_episode(self, tree, faults: str, stream: RandomStream) -> EpisodeOutcome:  # type: ignore[no-untyped-def]
+        slips = stream.random() < (self.SLIP_GUARDED if Careless.guarded(tree) else self.SLIP)
+        outcome = self.machine.score_episode(tree, faults, stream)
+        if slips:
+            return EpisodeOutcome(outcome.fitness - 500.0, False, outcome.time, outcome.ticks)
+        return outcome
+
+
+class SlippingAll(Slipping):
+    """Where a guarded tree fails a fifth of the time, on episodes where an unguarded one fails
+    too: every tree holds at the line, a guarded one losing less."""
+
+    name = "slipping_all"
+    SLIP_GUARDED = 0.2
+
+
+GUARDED = ("f(", "task_done?", "s(", *Careless.GUARD, *FIG1[3:])
+"""Fig. 1 with the arm tucked first when no cube is held."""
+
+
 def confirming(**values: object):
     config = make_config({"faults": "stoch3", "confirm_in": "test_confirm:Sweeping", "confirm_in_episodes": 10,
                           "workers": 1, **values})
@@ -156,6 +186,17 @@ def test_holding_needs_the_state_machine_s_rate_less_the_slack() -> None:
     assert successes_needed(0.05, 0.1, 10) == 0
 
 
+def test_holding_clearly_allows_half_the_slack_at_every_level() -> None:
+    def checked(detailed_successes: int) -> Checked:
+        return Checked(FIG1, machine={"deterministic": Side(1000, 1000), "stoch3": Side(970, 1000)},
+                       detailed={"deterministic": Side(60, 60), "stoch3": Side(detailed_successes, 100)})
+
+    assert checked(88).holds(0.1) and not checked(88).holds_clearly(0.1)  # 0.09 lost of 0.1
+    assert checked(92).holds_clearly(0.1)  # 0.05 lost
+    assert not checked(91).holds_clearly(0.1) and not checked(86).holds(0.1)
+    assert checked(88).margin() == pytest.approx(-0.09)
+
+
 def test_a_level_is_decided_once_its_interval_clears_the_rate_to_reach() -> None:
     # all successes against a state machine's 1.0: the interval's low end passes 0.9 at 35
     assert verdict(Side(34, 34), 1.0, 0.1, 60) is None
@@ -170,6 +211,41 @@ def test_a_level_is_decided_once_its_interval_clears_the_rate_to_reach() -> None
     assert verdict(Side(8, 8), 0.5, 0.1, 60) is True
     # when the episodes left cannot lift it to the rate, it cannot hold, whatever the interval
     assert verdict(Side(13, 20), 1.0, 0.1, 20) is False and verdict(Side(18, 20), 1.0, 0.1, 20) is True
+
+
+def slipping(name: str, **values: object):
+    return confirming(confirm_in=f"test_confirm:{name}", faults="deterministic", confirm_in_episodes=60,
+                      confirm_in_slack=0.3, **values)
+
+
+def test_a_candidate_that_holds_at_the_line_gives_way_to_one_that_holds_clearly() -> None:
+    config, task, checker = slipping("Slipping")
+    result = confirm_in_detail(config, task, [FIG1, GUARDED], checker)
+    first, second = result.tried
+    slack = config.confirm_in_slack
+    assert 0.7 <= first.detailed["deterministic"].rate < 0.85 and first.machine["deterministic"].rate == 1.0
+    assert first.holds(slack) and not first.holds_clearly(slack)
+    assert result.chosen is second and second.holds_clearly(slack) and result.holds and not result.repaired
+    assert result.as_dict(slack)["tried"][0]["holds_clearly"] is False
+
+
+def test_where_every_tree_holds_at_the_line_the_one_that_lost_least_is_chosen() -> None:
+    config, task, checker = slipping("SlippingAll", confirm_in_repair_episodes=0)
+    result = confirm_in_detail(config, task, [FIG1, GUARDED], checker)
+    first, second = result.tried
+    slack = config.confirm_in_slack
+    assert first.holds(slack) and second.holds(slack) and second.margin() > first.margin()
+    assert result.chosen is second and result.holds and not result.repaired
+    assert not result.chosen.holds_clearly(slack)
+
+
+def test_a_repair_goes_on_past_a_try_that_holds_at_the_line() -> None:
+    config, task, checker = slipping("Slipping", confirm_in_repair_episodes=3000)
+    result = confirm_in_detail(config, task, [FIG1], checker)
+    slack = config.confirm_in_slack
+    assert result.holds and result.repaired and result.chosen.holds_clearly(slack)
+    assert Careless.guarded(result.chosen.tree)
+    assert any(checked.holds(slack) and not checked.holds_clearly(slack) for checked in result.tried[1:])
 
 
 def test_when_no_candidate_holds_a_neighbour_that_does_repairs_it() -> None:
@@ -264,6 +340,7 @@ def test_a_run_reports_the_tree_that_holds_and_final_json_records_both_simulator
     final = json.loads((tmp_path / "run" / "final.json").read_text())
     best = json.loads((tmp_path / "run" / "best.json").read_text())
     assert final["confirmed_in"]["task"] == "test_confirm:Sweeping" and final["confirmed_in"]["holds"]
+    assert final["confirmed_in"]["holds_clearly"]
     assert set(final["confirmed_in"]["levels"]) == {"deterministic"}
     level = final["confirmed_in"]["levels"]["deterministic"]
     assert level["detailed"]["episodes"] == 4 and level["state_machine"]["success_rate"] == 1.0

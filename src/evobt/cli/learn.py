@@ -51,7 +51,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--confirm", metavar="TASK",
         help="also play the final candidates in TASK (mujoco: the physics simulator) and report the best that "
-        "holds there: success no lower than in the state machine by more than 0.1",
+        "holds there: success no lower than in the state machine by more than 0.1, by no more than 0.05 if any does",
     )
     parser.add_argument(
         "--confirm-in-episodes", type=whole_number(1, 100_000), metavar="N",

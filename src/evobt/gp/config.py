@@ -102,7 +102,8 @@ class LearnConfig:
     # the final candidates are also played in the task confirm_in (a detailed simulator such
     # as "mujoco"; empty: none), at most confirm_in_episodes episodes each at each level
     # checked (a sequential test: fewer once the 95 % interval decides); the reported tree is
-    # the best that holds there (success no lower by more than confirm_in_slack)
+    # the best that holds there (success no lower by more than confirm_in_slack; by no more
+    # than half of it, if any candidate or repair does)
     confirm_in: str = ""
     confirm_in_episodes: int = 60
     confirm_in_slack: float = 0.1

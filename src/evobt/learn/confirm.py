@@ -18,12 +18,16 @@ episodes in the state machine come out exactly alike, only the first is played):
   and a candidate is given up as soon as its failures at one level are more than holding
   allows: a tree that fails every episode costs a few episodes, not all of them. The
   chunk does not depend on the number of workers, so neither does the result;
-- the reported tree is the first candidate that holds.
+- the reported tree is the first candidate that holds clearly, losing no more than half
+  the slack (:data:`~evobt.learn.detailed_play.CLEAR_SHARE`): one that holds only at the
+  line, such as 0.88 against a state-machine 0.97, holds on fresh episodes about half the
+  time, so the others are tried before it is settled for.
 
-When none of the ``confirm_in_candidates`` holds, :mod:`evobt.learn.repair` searches the
-trees a few edits from the best one, within ``confirm_in_repair_episodes`` detailed
-episodes. If nothing holds, the best candidate is reported and the record says it does
-not hold.
+When none of the ``confirm_in_candidates`` holds clearly, :mod:`evobt.learn.repair`
+searches the trees a few edits from the best one, within ``confirm_in_repair_episodes``
+detailed episodes, for one that does. If none does, of the trees played that hold, the one
+whose worst level lost least is reported (the earliest of equals); if nothing holds, the
+best candidate is reported and the record says it does not hold.
 
 Every candidate meets the same episodes in each simulator (common random numbers), drawn
 from seeds of their own, so the confirmation repeats exactly.
@@ -77,19 +81,25 @@ def confirm_in_detail(
     engine: str = "auto",
     tell: Callable[[str], None] = lambda text: None,
 ) -> Confirmation:
-    """The first of ``candidates`` (best first) that holds in ``config.confirm_in``, else a repaired one."""
+    """The first of ``candidates`` (best first) that holds clearly in ``config.confirm_in``, else a
+    repaired one that does, else the tree played that holds losing least."""
     confirmer = Confirmer(config, machine, engine, tell)
     tried: list[Checked] = []
     try:
         for number, tree in enumerate(distinct(confirmer, candidates)[: config.confirm_in_candidates], start=1):
             checked = confirmer.check(tree, f"candidate {number}")
             tried.append(checked)
-            if checked.holds(confirmer.slack):
+            if checked.holds_clearly(confirmer.slack):
                 return _result(confirmer, checked, True, tried, repaired=False)
+        played = len(tried)
         repaired = repair(confirmer, tried[0], checker, tried)
         if repaired is not None:
             return _result(confirmer, repaired, True, tried, repaired=True)
-        return _result(confirmer, tried[0], False, tried, repaired=False)
+        held = [checked for checked in tried if checked.holds(confirmer.slack)]
+        if not held:
+            return _result(confirmer, tried[0], False, tried, repaired=False)
+        chosen = max(held, key=Checked.margin)
+        return _result(confirmer, chosen, True, tried, repaired=all(chosen is not one for one in tried[:played]))
     finally:
         confirmer.close()
 

@@ -3,7 +3,8 @@
 A tree *holds* in the detailed simulator (``confirm_in``, such as MuJoCo) when at every
 level checked (without faults, and the run's level when it has faults and the detailed
 task models it) its success rate there is no lower than in the state machine by more than
-``confirm_in_slack``. The state machine's rate is measured first, on
+``confirm_in_slack``, and *clearly* when it loses no more than half that
+(:data:`CLEAR_SHARE`). The state machine's rate is measured first, on
 :data:`MACHINE_EPISODES` episodes; the detailed episodes, the dear ones, are then played
 :data:`CHUNK` at a time, level after level in turn, as a sequential test (:func:`verdict`):
 a level is decided as soon as the 95 % interval of its detailed success rate lies wholly
@@ -38,6 +39,12 @@ MACHINE_EPISODES = 1000
 """State-machine episodes per candidate and level: the success rate a candidate must keep."""
 CHUNK = 4
 """Detailed episodes played at a time for one level before the failures are counted."""
+CLEAR_SHARE = 0.5
+"""A tree holds *clearly* when at every level it loses no more than this share of the slack.
+
+Twenty fresh episodes of a tree whose detailed rate is 0.88 against a state-machine 0.97
+(a loss of 0.09 where 0.1 is allowed) hold about half the time: such a tree held on its
+confirmation episodes by luck as much as by its behaviour."""
 CONFIRM_SALT = 0xC0_5E_ED_11
 
 
@@ -104,6 +111,10 @@ class Checked:
             within(self.detailed[level].rate, self.machine[level].rate, slack) for level in self.detailed
         )
 
+    def holds_clearly(self, slack: float) -> bool:
+        """Whether it holds losing no more than :data:`CLEAR_SHARE` of the slack at any level."""
+        return self.holds(slack) and self.margin() >= -CLEAR_SHARE * slack - 1e-9
+
     def keeps(self, reference: Checked, slack: float) -> bool:
         """Whether at every level its state-machine success is no lower than ``reference``'s
         by more than ``slack``: a repair must not buy holding by completing nothing in both."""
@@ -120,6 +131,7 @@ class Checked:
         return {
             "text": tree_to_text(self.tree),
             "holds": self.holds(slack),
+            "holds_clearly": self.holds_clearly(slack),
             "given_up": self.given_up,
             "levels": {
                 level: {"state_machine": self.machine[level].as_dict(), "detailed": self.detailed[level].as_dict()}

@@ -66,7 +66,8 @@ def write_final(
     }
     if confirmation is not None:
         body["confirmed_in"] = {
-            "task": confirmation["task"], "holds": confirmation["holds"], "repaired": confirmation["repaired"],
+            "task": confirmation["task"], "holds": confirmation["holds"],
+            "holds_clearly": confirmation["chosen"]["holds_clearly"], "repaired": confirmation["repaired"],
             "levels": confirmation["chosen"]["levels"],
         }
     atomic_write_text(path, json.dumps(body, indent=2) + "\n")

@@ -30,8 +30,10 @@ and screens them on :data:`REPAIR_SCREEN` state-machine episodes at the run's le
   an action run where it does no harm there.
 
 A try is played as a candidate is, given up as soon as it cannot hold. The first that
-holds, and keeps the state-machine success of the tree being repaired within the slack
-at every level, is the repair. After :data:`REPAIR_TRIES` tries of a round, the next
+holds clearly (:meth:`~evobt.learn.detailed_play.Checked.holds_clearly`), and keeps the
+state-machine success of the tree being repaired within the slack at every level, is the
+repair; a try that holds only at the line is kept in the record, for the confirmation to
+settle for when nothing better is found, and the search goes on. After :data:`REPAIR_TRIES` tries of a round, the next
 round starts from its try that came closest (its worst level nearest its state-machine
 rate), for up to :data:`REPAIR_ROUNDS` rounds, so a hazard that takes two edits can be
 removed; while no try has come closer than its start, a round goes on down its list (a
@@ -63,8 +65,8 @@ REPAIR_SALT = 0x2E_9A_12_00
 
 
 def repair(confirmer: Confirmer, broken: Checked, checker: StructureChecker, tried: list[Checked]) -> Checked | None:
-    """A tree a few edits from ``broken`` that holds and keeps its state-machine success,
-    or None. Every tree played is appended to ``tried``."""
+    """A tree a few edits from ``broken`` that holds clearly and keeps its state-machine
+    success, or None. Every tree played is appended to ``tried``."""
     config = confirmer.config
     vocabulary = confirmer.machine.pools[config.pool].vocabulary
     spent_before = confirmer.detailed_episodes
@@ -85,7 +87,7 @@ def repair(confirmer: Confirmer, broken: Checked, checker: StructureChecker, tri
             confirmer.in_detail(checked, f"repair {round_number}.{number}")
             tried.append(checked)
             round_tried.append(checked)
-            if checked.holds(confirmer.slack):
+            if checked.holds_clearly(confirmer.slack):
                 return checked
         if not _closer(round_tried, start):
             return None
