@@ -99,7 +99,8 @@ def confirm_in_detail(
         if not held:
             return _result(confirmer, tried[0], False, tried, repaired=False)
         chosen = max(held, key=Checked.margin)
-        return _result(confirmer, chosen, True, tried, repaired=all(chosen is not one for one in tried[:played]))
+        a_candidate = any(chosen is candidate for candidate in tried[:played])
+        return _result(confirmer, chosen, True, tried, repaired=not a_candidate)
     finally:
         confirmer.close()
 
