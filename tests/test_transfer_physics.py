@@ -196,3 +196,21 @@ def test_a_place_aims_at_the_goal_and_beside_the_cubes_already_there() -> None:
     assert math.dist(spot, goal) < GOAL_TOLERANCE_M - 0.02
     crowded = [(goal[0] + dx, goal[1] + dy) for dx in (0.0, 0.035, 0.065) for dy in (-0.065, -0.035, 0.0, 0.035, 0.065)]
     assert controllers.place_spot(base, goal, crowded, goal) is None
+
+
+def test_a_move_to_where_the_robot_stands_succeeds_even_when_not_ready_to_drive() -> None:
+    """As the state machine's move does: a ``move_pick0`` right after a ``pick`` there, head
+    still down, succeeds (it failed, and a tree that tried it again looped until the ticks
+    ran out); a move elsewhere still needs the head up."""
+    from evobt.sims.mujoco.faults import MoveFaults
+
+    w = world_at_pick_table(head=HEAD_UP_RAD)
+    assert w.run(controllers.localise(w, glare=False), 30.0)
+    assert finish(w, controllers.head_to(w, HEAD_DOWN_RAD))
+    assert finish(w, controllers.pick(w, slip=False)) and w.held_cube() == 0
+    calm = MoveFaults(drop=False, lost=False)
+    here, here_yaw = layout.POSES[layout.PICK_TABLE_0], pose_yaw(layout.PICK_TABLE_0)
+    assert finish(w, controllers.navigate(w, here, here_yaw, calm))
+    there, there_yaw = layout.POSES[layout.PLACE_TABLE], pose_yaw(layout.PLACE_TABLE)
+    assert not finish(w, controllers.navigate(w, there, there_yaw, calm))
+    assert w.held_cube() == 0

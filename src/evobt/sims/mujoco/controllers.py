@@ -135,16 +135,18 @@ def _ready_to_move(world: MujocoWorld) -> bool:
 def navigate(world: MujocoWorld, target: tuple[float, float], yaw: float, faults: MoveFaults) -> Controller:
     """Plan on the map from the estimate, follow the path, then turn to ``yaw``.
 
-    Fails when not ready (head not up, arm neither tucked nor carrying), when no path
-    exists, when the base makes no progress, when the filter loses track, or when a
-    carried cube is lost.
+    Already there, it succeeds whether or not ready, as the state machine's move does (a
+    `move_pick1` right after a `pick` at that table, head still down). Otherwise it fails
+    when not ready (head not up, arm neither tucked nor carrying), when no path exists,
+    when the base makes no progress, when the filter loses track, or when a carried cube
+    is lost.
     """
     robot, pf = world.robot, world.filter
+    if at_pose(world, target, yaw):
+        return True
     if not _ready_to_move(world):
         yield
         return False
-    if at_pose(world, target, yaw):
-        return True
     x, y, _ = pf.estimate()
     path = plan((x, y), target)
     if path is None:
