@@ -136,7 +136,7 @@ def navigate(world: MujocoWorld, target: tuple[float, float], yaw: float, faults
     """Plan on the map from the estimate, follow the path, then turn to ``yaw``.
 
     Already there, it succeeds whether or not ready, as the state machine's move does (a
-    `move_pick1` right after a `pick` at that table, head still down). Otherwise it fails
+    ``move_pick1`` right after a ``pick`` at that table, head still down). Otherwise it fails
     when not ready (head not up, arm neither tucked nor carrying), when no path exists,
     when the base makes no progress, when the filter loses track, or when a carried cube
     is lost.
