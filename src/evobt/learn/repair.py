@@ -34,9 +34,9 @@ holds clearly (:meth:`~evobt.learn.detailed_play.Checked.holds_clearly`), and ke
 state-machine success of the tree being repaired within the slack at every level, is the
 repair; a try that holds only at the line is kept in the record, for the confirmation to
 settle for when nothing better is found, and the search goes on. After
-:data:`REPAIR_TRIES` tries of a round, the next round starts from its try that came closest (its worst level nearest its state-machine
-rate), for up to :data:`REPAIR_ROUNDS` rounds, so a hazard that takes two edits can be
-removed; while no try has come closer than its start, a round goes on down its list (a
+:data:`REPAIR_TRIES` tries of a round, the next round starts from its try that came
+closest (its worst level nearest its state-machine rate), for up to
+:data:`REPAIR_ROUNDS` rounds, so a hazard that takes two edits can be removed; while no try has come closer than its start, a round goes on down its list (a
 hazard one edit removes, where every other edit fails alike, may rank anywhere there).
 The search ends when ``confirm_in_repair_episodes`` detailed episodes are spent.
 """
