@@ -36,9 +36,10 @@ repair; a try that holds only at the line is kept in the record, for the confirm
 settle for when nothing better is found, and the search goes on. After
 :data:`REPAIR_TRIES` tries of a round, the next round starts from its try that came
 closest (its worst level nearest its state-machine rate), for up to
-:data:`REPAIR_ROUNDS` rounds, so a hazard that takes two edits can be removed; while no try has come closer than its start, a round goes on down its list (a
-hazard one edit removes, where every other edit fails alike, may rank anywhere there).
-The search ends when ``confirm_in_repair_episodes`` detailed episodes are spent.
+:data:`REPAIR_ROUNDS` rounds, so a hazard that takes two edits can be removed; while no
+try has come closer than its start, a round goes on down its list (a hazard one edit
+removes, where every other edit fails alike, may rank anywhere there). The search ends
+when ``confirm_in_repair_episodes`` detailed episodes are spent.
 """
 
 from __future__ import annotations
