@@ -214,3 +214,73 @@ def test_a_move_to_where_the_robot_stands_succeeds_even_when_not_ready_to_drive(
     there, there_yaw = layout.POSES[layout.PLACE_TABLE], pose_yaw(layout.PLACE_TABLE)
     assert not finish(w, controllers.navigate(w, there, there_yaw, calm))
     assert w.held_cube() == 0
+
+
+def test_a_pick_that_turns_to_an_off_centre_cube_still_counts_as_at_the_table() -> None:
+    """A cube lying 0.3 m to the side turns the base by about 0.4 rad as the pick faces it.
+    The move's memory is kept and a move to the same table, head still down, succeeds (it
+    failed: the tree's move and pick alternated until the ticks ran out); a move elsewhere
+    still needs the head up."""
+    from evobt.sims.mujoco.faults import MoveFaults
+    from evobt.sims.mujoco.localisation import wrap
+
+    w = world_at_pick_table(head=HEAD_UP_RAD)
+    assert w.run(controllers.localise(w, glare=False), 30.0)
+    assert finish(w, controllers.head_to(w, HEAD_DOWN_RAD))
+    cube_x = w.model.jnt_qposadr[w.model.joint("cube0").id]
+    w.data.qpos[cube_x] += 0.3
+    w.mj.mj_forward(w.model, w.data)
+    yaw_before = w.robot.pose()[2]
+    assert finish(w, controllers.pick(w, slip=False)) and w.held_cube() == 0
+    assert abs(wrap(w.robot.pose()[2] - yaw_before)) > 0.35
+    here, here_yaw = layout.POSES[layout.PICK_TABLE_0], pose_yaw(layout.PICK_TABLE_0)
+    assert controllers.near_pose(w, here, here_yaw)
+    calm = MoveFaults(drop=False, lost=False)
+    assert finish(w, controllers.navigate(w, here, here_yaw, calm))
+    there, there_yaw = layout.POSES[layout.PLACE_TABLE], pose_yaw(layout.PLACE_TABLE)
+    assert not finish(w, controllers.navigate(w, there, there_yaw, calm))
+
+
+def _synthetic_sweep(pf, range_map, pose: tuple[float, float, float]) -> bool:
+    """A localisation sweep on the map's own ranges; whether it converges within 0.3 m of ``pose``."""
+    from evobt.sims.mujoco.localisation import GLOBAL_TEMPER, SCAN_ANGLES
+
+    pf.start_global()
+    x, y, yaw = pose
+    step = controllers.TURN_RATE * controllers.SWEEP_SCAN_S / 5
+    sweep = []
+    for scan_index in range(controllers.SWEEP_SCANS):
+        for _ in range(5):
+            pf.predict(0.0, step)
+            yaw += step
+        ranges = range_map.expected(np.array([[x, y, yaw]]), SCAN_ANGLES)[0]
+        pf.correct(ranges, max(0.15, 2.5 * 0.8**scan_index), GLOBAL_TEMPER)
+        sweep.append((pf.turned, ranges))
+    converged = pf.settle(sweep)
+    ex, ey, _ = pf.estimate()
+    return converged and math.hypot(ex - x, ey - y) < 0.3
+
+
+@pytest.mark.parametrize(
+    ("table", "sweeps", "needed"),
+    [
+        (layout.PICK_TABLE_0, 30, 27),
+        (layout.PICK_TABLE_1, 8, 8),
+        (layout.PICK_TABLE_2, 8, 8),
+        (layout.PLACE_TABLE, 8, 8),
+    ],
+    ids=["pick0", "pick1", "pick2", "place"],
+)
+def test_a_global_sweep_converges_on_the_true_pose_at_every_table(table: int, sweeps: int, needed: int) -> None:
+    """Cube 0's table looks like other places in the first wide scans: with tracking's
+    tempering 24 of these 30 sweeps converged there, with the global sweep's 29."""
+    from evobt.sims.mujoco.localisation import ParticleFilter, RangeMap
+    from evobt.sims.mujoco.scene import LAYOUT
+
+    rng = np.random.default_rng(1)
+    range_map = RangeMap(LAYOUT)
+    pf = ParticleFilter(range_map, rng, (0.0, 0.0, 0.0))
+    x, y = layout.POSES[table]
+    poses = [(x, y, pose_yaw(table) + rng.uniform(-0.3, 0.3)) for _ in range(sweeps)]
+    right = sum(_synthetic_sweep(pf, range_map, pose) for pose in poses)
+    assert right >= needed

@@ -137,7 +137,7 @@ def _move(w: MujocoWorld, token: str) -> ControlledAction:
     def make() -> Controller:
         return c.navigate(w, target, yaw, w.faults.move(w.held_cube() is not None, safe))
 
-    return ControlledAction(w, token, lambda: not c.at_pose(w, target, yaw, loose=True), make, FLAG_MOVING)
+    return ControlledAction(w, token, lambda: not c.near_pose(w, target, yaw), make, FLAG_MOVING)
 
 
 def make_behavior(token: str, w: MujocoWorld) -> Behavior:

@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from evobt.sims.mujoco.faults import MoveFaults
-from evobt.sims.mujoco.localisation import wrap
+from evobt.sims.mujoco.localisation import GLOBAL_TEMPER, wrap
 from evobt.sims.mujoco.planning import plan
 from evobt.sims.mujoco.robot import (
     FINGER_CLOSED_M,
@@ -32,7 +32,9 @@ ARM_SPEED = 0.25
 POSE_TOLERANCE_M = 0.05
 YAW_TOLERANCE = 0.05
 NEAR_POSE_M = 0.2
-NEAR_YAW = 0.35
+PICK_TURN_RAD = 0.7
+"""More than the largest turn of the base a pick makes to face a cube: the head camera sees
+0.56 rad either side, and a cube dropped off-centre at its table can lie near that edge."""
 SLIP_GRIP_N = 0.25
 SWEEP_SCANS = 16
 SWEEP_SCAN_S = 0.5
@@ -49,11 +51,22 @@ def periods(seconds: float) -> range:
     return range(max(1, round(seconds / CONTROL_DT)))
 
 
-def at_pose(world: MujocoWorld, target: tuple[float, float], yaw: float, loose: bool = False) -> bool:
-    """Whether the *estimate* is at the target pose; ``loose`` allows for the small turns of a pick."""
+def at_pose(
+    world: MujocoWorld,
+    target: tuple[float, float],
+    yaw: float,
+    distance: float = POSE_TOLERANCE_M,
+    turn: float = YAW_TOLERANCE,
+) -> bool:
+    """Whether the *estimate* is within ``distance`` and ``turn`` of the target pose."""
     x, y, heading = world.filter.estimate()
-    distance, turn = (NEAR_POSE_M, NEAR_YAW) if loose else (POSE_TOLERANCE_M, YAW_TOLERANCE)
     return math.hypot(target[0] - x, target[1] - y) < distance and abs(wrap(yaw - heading)) < turn
+
+
+def near_pose(world: MujocoWorld, target: tuple[float, float], yaw: float) -> bool:
+    """Whether a move to the target still counts as done: the estimate's drift and the
+    turns of a pick allowed for."""
+    return at_pose(world, target, yaw, NEAR_POSE_M, PICK_TURN_RAD)
 
 
 def tucked(world: MujocoWorld, pose: ArmPose = TUCKED) -> bool:
@@ -120,7 +133,7 @@ def localise(world: MujocoWorld, glare: bool) -> Controller:
         if glare:
             blinded = world.rng.random(len(ranges)) < 0.9
             ranges[blinded] = world.rng.uniform(0.2, 8.0, int(blinded.sum()))
-        pf.correct(ranges, max(0.15, 2.5 * 0.8**scan_index))
+        pf.correct(ranges, max(0.15, 2.5 * 0.8**scan_index), GLOBAL_TEMPER)
         sweep.append((pf.turned, ranges))
     for _ in periods(0.3):
         yield
@@ -136,7 +149,8 @@ def navigate(world: MujocoWorld, target: tuple[float, float], yaw: float, faults
     """Plan on the map from the estimate, follow the path, then turn to ``yaw``.
 
     Already there, it succeeds whether or not ready, as the state machine's move does (a
-    ``move_pick1`` right after a ``pick`` at that table, head still down). Otherwise it fails
+    ``move_pick1`` right after a ``pick`` at that table, head still down); not ready, "there"
+    includes the base turned by a pick to face a cube that lay off-centre. Otherwise it fails
     when not ready (head not up, arm neither tucked nor carrying), when no path exists,
     when the base makes no progress, when the filter loses track, or when a carried cube
     is lost.
@@ -145,6 +159,8 @@ def navigate(world: MujocoWorld, target: tuple[float, float], yaw: float, faults
     if at_pose(world, target, yaw):
         return True
     if not _ready_to_move(world):
+        if at_pose(world, target, yaw, turn=PICK_TURN_RAD):
+            return True
         yield
         return False
     x, y, _ = pf.estimate()
