@@ -243,7 +243,7 @@ def test_a_pick_that_turns_to_an_off_centre_cube_still_counts_as_at_the_table() 
 
 def _synthetic_sweep(pf, range_map, pose: tuple[float, float, float]) -> bool:
     """A localisation sweep on the map's own ranges; whether it converges within 0.3 m of ``pose``."""
-    from evobt.sims.mujoco.localisation import GLOBAL_TEMPER, SCAN_ANGLES
+    from evobt.sims.mujoco.localisation import SCAN_ANGLES
 
     pf.start_global()
     x, y, yaw = pose
@@ -254,7 +254,7 @@ def _synthetic_sweep(pf, range_map, pose: tuple[float, float, float]) -> bool:
             pf.predict(0.0, step)
             yaw += step
         ranges = range_map.expected(np.array([[x, y, yaw]]), SCAN_ANGLES)[0]
-        pf.correct(ranges, max(0.15, 2.5 * 0.8**scan_index), GLOBAL_TEMPER)
+        pf.correct(ranges, controllers.sweep_sigma(scan_index))
         sweep.append((pf.turned, ranges))
     converged = pf.settle(sweep)
     ex, ey, _ = pf.estimate()

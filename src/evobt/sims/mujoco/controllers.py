@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from evobt.sims.mujoco.faults import MoveFaults
-from evobt.sims.mujoco.localisation import GLOBAL_TEMPER, wrap
+from evobt.sims.mujoco.localisation import wrap
 from evobt.sims.mujoco.planning import plan
 from evobt.sims.mujoco.robot import (
     FINGER_CLOSED_M,
@@ -120,6 +120,12 @@ def arm_to(world: MujocoWorld, target: ArmPose, name: str) -> Controller:
     return reached
 
 
+def sweep_sigma(scan_index: int) -> float:
+    """The likelihood's width at a sweep's ``scan_index``-th scan: wide (2.5 m) at first so
+    the cloud can gather, narrowing to 0.15 m."""
+    return max(0.15, 2.5 * 0.8**scan_index)
+
+
 def localise(world: MujocoWorld, glare: bool) -> Controller:
     """Global localisation: turn a full circle, scanning, with a likelihood that narrows."""
     pf = world.filter
@@ -133,7 +139,7 @@ def localise(world: MujocoWorld, glare: bool) -> Controller:
         if glare:
             blinded = world.rng.random(len(ranges)) < 0.9
             ranges[blinded] = world.rng.uniform(0.2, 8.0, int(blinded.sum()))
-        pf.correct(ranges, max(0.15, 2.5 * 0.8**scan_index), GLOBAL_TEMPER)
+        pf.correct(ranges, sweep_sigma(scan_index))
         sweep.append((pf.turned, ranges))
     for _ in periods(0.3):
         yield

@@ -179,11 +179,12 @@ class ParticleFilter:
         self.particles[:, 2] = wrap(yaw + noisy_turn)
         self.turned += turn
 
-    def correct(self, ranges: np.ndarray, sigma: float = SIGMA_TRACK_M, temper: float = TRACK_TEMPER) -> None:
+    def correct(self, ranges: np.ndarray, sigma: float = SIGMA_TRACK_M) -> None:
         """Weigh particles by how well the scan fits, then resample with a little jitter."""
         expected = self.map.expected(self.particles, SCAN_ANGLES)
         error = (expected - ranges[None, :]) / sigma
         likelihood = 0.85 * np.exp(-0.5 * error**2) + 0.15 * math.sqrt(2 * math.pi) * sigma / MAX_RANGE_M
+        temper = GLOBAL_TEMPER if self.archive is not None else TRACK_TEMPER
         log_w = np.log(self.weights + 1e-300) + np.log(likelihood).sum(axis=1) / temper
         log_w -= log_w.max()
         w = np.exp(log_w)
