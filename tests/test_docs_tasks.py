@@ -14,6 +14,7 @@ import re
 import shlex
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -78,3 +79,28 @@ def test_every_block_runs_in_order(in_empty_folder: Path) -> None:
     assert "'cup_on_floor?' true, only the world" in output and "it completes every sampled episode" in output
     assert (in_empty_folder / "runs" / "cup-cli" / "final.json").exists()
     assert (in_empty_folder / "experiments" / "cup" / "summary.md").exists()
+
+
+def test_the_python_blocks_run_as_one_plain_script(tmp_path: Path) -> None:
+    """As a user pastes them: one script with no ``__main__`` guard, run with ``python``,
+    default workers; its run is the run of one process, bit for bit."""
+    script = []
+    for kind, text in blocks():
+        saved_as = FILE_LINE.match(text) if kind == "python" else None
+        if saved_as:
+            (tmp_path / saved_as.group(1)).write_text(text, encoding="utf-8")
+        elif kind == "python":
+            script.append(text)
+    (tmp_path / "tutorial.py").write_text("\n".join(script), encoding="utf-8")
+    result = subprocess.run([sys.executable, "tutorial.py"], cwd=tmp_path, capture_output=True, text=True,
+                            timeout=300, check=False)
+    assert result.returncode == 0 and result.stderr == "", result.stderr
+    assert "best fitness" in result.stdout
+    config = tmp_path / "runs" / "cup" / "config.toml"
+    assert tomllib.loads(config.read_text())["workers"] == 0
+    one = subprocess.run([sys.executable, "-m", "evobt", "learn", "--config", str(config), "--workers", "1",
+                          "--out", "runs/cup-1", "--quiet"], cwd=tmp_path, capture_output=True, text=True,
+                         timeout=300, check=False)
+    assert one.returncode == 0, one.stderr
+    for name in ("best.json", "final.json", "history.tsv"):
+        assert (tmp_path / "runs/cup" / name).read_bytes() == (tmp_path / "runs/cup-1" / name).read_bytes()

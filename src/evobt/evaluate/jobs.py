@@ -22,6 +22,12 @@ MIN_PIECE = 16
 """Fewest requests in a piece (fewer cost more to send than to score)."""
 
 
+class MainScriptUnreachable(EvobtError):
+    """A task that only the user's main script defines cannot reach the helper processes
+    (importing that script in a helper would run it again, or it has no file): the run
+    then scores in its own process."""
+
+
 @dataclass(frozen=True)
 class ScoringJob:
     """What a worker needs to score a run's episodes: the task and the engine.
@@ -47,6 +53,11 @@ class ScoringJob:
             raise EvobtError(f"task {task_name!r} cannot reach worker processes: it cannot be pickled")
         return cls(task_name, data, engine, tuple(sorted((options or {}).items())))
 
+    @property
+    def needs_main(self) -> bool:
+        """Whether the pickled task refers to the user's main script (a class defined there)."""
+        return self.task_bytes is not None and refers_to_main(self.task_bytes)
+
     def load_task(self) -> Task:
         if self.task_bytes is not None:
             return pickle.loads(self.task_bytes)
@@ -57,6 +68,17 @@ class ScoringJob:
     def scorer(self, task: Task, stream: Stream) -> BatchScorer:
         faults, seed = stream
         return make_task_scorer(task, faults, seed, self.engine)
+
+
+def refers_to_main(data: bytes) -> bool:
+    """Whether a pickle names anything of ``__main__``, which only the main script defines
+    (a string "__main__" among the data counts too: then the script is imported as before)."""
+    import pickletools
+
+    return any(
+        arg == "__main__" or (op.name == "GLOBAL" and str(arg).startswith("__main__ "))
+        for op, arg, _ in pickletools.genops(data)
+    )
 
 
 Stream = tuple[str, int]

@@ -4,7 +4,8 @@ A pool of ``size`` workers is the run's own process and ``size - 1`` helper proc
 the run's process would otherwise only wait while its batch is scored, and what it
 scores itself is never sent (on a machine of two cores, one run on two workers is this
 process and one helper). Each helper is a process started with ``spawn`` (a fresh
-interpreter, so no lock or thread of the run is copied into it) that loads the task
+interpreter, so no lock or thread of the run is copied into it; the user's main script
+is kept out of it, :mod:`evobt.evaluate.main_script`) that loads the task
 once and then scores pieces sent over a pipe, one at a time. Pieces go to whichever
 helper is free, and the run's process takes the others one by one from the end of the
 batch, so a slow piece does not hold up the rest.
@@ -30,14 +31,14 @@ import signal
 import sys
 import threading
 from collections import deque
-from collections.abc import Iterator
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
 from typing import Any
 
 from evobt.errors import EvobtError
-from evobt.evaluate.jobs import Piece, Result, ScoringJob, Stream
+from evobt.evaluate.jobs import MainScriptUnreachable, Piece, Result, ScoringJob, Stream
+from evobt.evaluate.main_script import main_for_helpers, main_runs_on_import
 from evobt.gp.cache import BatchScorer
 
 MAX_DEATHS = 3
@@ -56,23 +57,6 @@ def end_with_parent(parent: int) -> None:
         ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
     if os.getppid() != parent:  # it ended before the line above
         os._exit(1)
-
-
-@contextlib.contextmanager
-def _main_file_that_exists() -> Iterator[None]:
-    """A spawned process runs the parent's main file again; a program read from standard
-    input (``python -``) has none, so its placeholder name is hidden while a worker starts
-    (a worker needs nothing of it: the task reaches it pickled or by its module's name)."""
-    main = sys.modules.get("__main__")
-    name = getattr(main, "__file__", None)
-    if main is None or name is None or os.path.exists(name):
-        yield
-        return
-    del main.__file__
-    try:
-        yield
-    finally:
-        main.__file__ = name
 
 
 def _one_line(exc: BaseException) -> str:
@@ -159,6 +143,10 @@ class LocalPool:
         """Start every helper and wait until each has loaded the task (refused in one line if it cannot)."""
         if self._workers:
             return
+        if self.job.needs_main:
+            why = main_runs_on_import()
+            if why:
+                raise self._main_unreachable(why)
         starting = [self._spawn() for _ in range(max(self.size - 1, 1))]
         try:
             for worker in starting:
@@ -174,7 +162,7 @@ class LocalPool:
         process = self._context.Process(
             target=serve, args=(theirs, self._job_bytes, os.getpid()), daemon=True, name="evobt-worker"
         )
-        with _main_file_that_exists():
+        with main_for_helpers(self.job.needs_main):
             process.start()
         theirs.close()
         return _Worker(process, ours)
@@ -192,8 +180,17 @@ class LocalPool:
         elif not ready:
             why = f"no answer in {START_TIMEOUT_S:.0f} s"
         else:
+            worker.process.join(timeout=5)
             why = f"the process ended (exit code {worker.process.exitcode})"
+        if self.job.needs_main:
+            raise self._main_unreachable(f"a worker process could not load it: {why}")
         raise EvobtError(f"task {self.job.task_name!r} cannot be loaded in a worker process: {why}")
+
+    def _main_unreachable(self, why: str) -> MainScriptUnreachable:
+        return MainScriptUnreachable(
+            f"task {self.job.task_name!r} is defined in the main script, and {why}; put the task in a module "
+            "of its own, or the script's run under 'if __name__ == \"__main__\":', to use worker processes"
+        )
 
     def pids(self) -> list[int]:
         return [worker.process.pid for worker in self._workers if worker.process.pid is not None]

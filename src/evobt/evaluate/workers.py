@@ -24,13 +24,14 @@ scored again (:mod:`evobt.evaluate.local_pool`, :mod:`evobt.evaluate.ray_pool`).
 from __future__ import annotations
 
 import os
+import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 from evobt.errors import EvobtError
-from evobt.evaluate.jobs import MIN_PIECE, Pool, ScoringJob, Stream, deal
+from evobt.evaluate.jobs import MIN_PIECE, MainScriptUnreachable, Pool, ScoringJob, Stream, deal
 from evobt.evaluate.scoring import make_task_scorer
 from evobt.genome.tokens import Tree
 from evobt.gp.cache import BatchScorer
@@ -72,6 +73,8 @@ class Workers:
     size: int
     executor: str = "local"
     address: str = ""
+    unusable: str = ""
+    """Why the workers could not start when first asked to (then every batch stays at home)."""
     _pool: Pool | None = None
 
     @property
@@ -88,14 +91,39 @@ class Workers:
     def home_only(self) -> bool:
         return home_only(self.executor, self.size)
 
+    def start(self) -> bool:
+        """Start the pool unless it is started or known to be unusable; whether it is started.
+
+        A task that only the user's main script defines cannot reach the helpers without
+        running that script again: the run then scores in its own process (giving what
+        ``workers = 1`` gives) and one warning line says so. Any other failure stops the
+        run, with the one line the pool gives."""
+        if self.started:
+            return True
+        if self.unusable:
+            return False
+        try:
+            self.pool.start()
+        except MainScriptUnreachable as exc:
+            self.give_up(str(exc))
+            print(f"warning: {exc}; scoring in this process only", file=sys.stderr)
+            return False
+        return True
+
+    def give_up(self, why: str) -> None:
+        """Keep every batch at home from now on, and say ``why`` in the report."""
+        self.unusable = why
+        self.close()
+
     def close(self) -> None:
         if self._pool is not None:
             self._pool.close()
 
     def report(self) -> dict[str, Any]:
-        if self._pool is None:
-            return {"executor": self.executor, "workers": self.size}
-        return self._pool.report()
+        report = {"executor": self.executor, "workers": self.size} if self._pool is None else self._pool.report()
+        if self.unusable:
+            report["unusable"] = self.unusable
+        return report
 
 
 @dataclass
@@ -110,8 +138,6 @@ class WorkerScorer:
     """The estimate that decides where a batch runs (0: unknown yet, score at home)."""
     sent_batches: int = 0
     home_batches: int = 0
-    unusable: str = ""
-    """Why workers that were to start when a batch called for them could not (then all stays at home)."""
     _samples: list[float] = field(default_factory=list)
 
     @property
@@ -126,7 +152,7 @@ class WorkerScorer:
             or count < 2
             or at_home < MIN_PARALLEL_SECONDS
             or (at_home < START_WORTH_SECONDS[self.workers.executor] and not self.workers.started)
-            or self.unusable
+            or self.workers.unusable
         ):
             started = time.perf_counter()
             fitness, completed = self.local(genomes, episodes)
@@ -135,18 +161,21 @@ class WorkerScorer:
             return list(fitness), list(completed)
         if not self.workers.started:
             try:
-                self.pool.start()
+                self.workers.start()
             except EvobtError as exc:  # this process can score it all: go on here, and say so in meta.json
-                self.unusable = str(exc)
+                self.workers.give_up(str(exc))
+            if not self.workers.started:
                 return self(genomes, episodes)
         return self.send(genomes, episodes)
 
     def send(self, genomes: Sequence[Tree], episodes: Sequence[int]) -> tuple[list[float], list[bool]]:
-        """Score on the workers, whatever the batch's size."""
+        """Score on the workers, whatever the batch's size (at home if they cannot start)."""
+        if not self.workers.start():  # a cluster's size is known once joined
+            fitness_at_home, completed_at_home = self.local(genomes, episodes)
+            return list(fitness_at_home), list(completed_at_home)
         count = len(genomes)
         started = time.perf_counter()
         pool = self.pool
-        pool.start()  # a cluster's size is known once joined
         cheap = 0 < self.seconds_per_episode < EXPENSIVE_EPISODE_S
         shares = deal(count, pool.size * PIECES_PER_WORKER, MIN_PIECE if cheap else 1)
         pieces = [([genomes[k] for k in share], [episodes[k] for k in share]) for share in shares]
@@ -168,10 +197,7 @@ class WorkerScorer:
 
     def report(self) -> dict[str, Any]:
         """Where the run's batches went, for ``meta.json``."""
-        report = {**self.workers.report(), "batches_sent": self.sent_batches, "batches_at_home": self.home_batches}
-        if self.unusable:
-            report["unusable"] = self.unusable
-        return report
+        return {**self.workers.report(), "batches_sent": self.sent_batches, "batches_at_home": self.home_batches}
 
     def for_stream(self, stream: Stream, local: BatchScorer) -> WorkerScorer:
         """The same workers for other episodes (a run's fresh ones, another fault level)."""

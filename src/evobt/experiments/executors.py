@@ -16,6 +16,7 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures.process import BrokenProcessPool
 
 from evobt.evaluate.local_pool import end_with_parent
+from evobt.evaluate.main_script import main_for_helpers
 from evobt.evaluate.ray_pool import connect, import_ray
 from evobt.experiments.runs import RunOutcome, RunSpec, execute_run
 
@@ -34,7 +35,8 @@ def run_local(specs: Sequence[RunSpec], jobs: int, on_running: StartedHook | Non
         with concurrent.futures.ProcessPoolExecutor(
             max_workers=jobs, mp_context=context, initializer=end_with_parent, initargs=(os.getpid(),)
         ) as pool:
-            futures = {pool.submit(execute_run, spec): spec for spec in pending}
+            with main_for_helpers(needed=False):  # runs load their tasks by name: the user's script stays out
+                futures = {pool.submit(execute_run, spec): spec for spec in pending}
             if on_running is not None:
                 on_running(min(jobs, len(futures)))
             broken: list[RunSpec] = []

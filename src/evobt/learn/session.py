@@ -273,7 +273,7 @@ class LearningSession:
         """Start the worker processes now, where a task may fail to reach them, so that it
         fails before any work (those of the compiled evaluator start when a batch needs them)."""
         if isinstance(self.scorer, WorkerScorer) and not _compiled(self.task, self.engine):
-            self.scorer.pool.start()
+            self.scorer.workers.start()
 
     def close(self) -> None:
         if isinstance(self.scorer, WorkerScorer):
