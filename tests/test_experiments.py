@@ -178,7 +178,7 @@ def test_the_search_experiment_compares_both_searches_on_the_same_seeds_and_epis
 def test_the_planning_experiment_compares_gp_with_and_without_the_plan_where_the_planner_applies() -> None:
     names = [condition.name for condition in experiment("planning").conditions]
     targets = ("s1-stoch3", "s3-deterministic", "s3-stoch3", "bricks-noisy", "bricks-clutter-noisy",
-               "bricks-clutter-hard", "microwave-noisy")
+               "bricks-clutter-hard", "microwave-noisy", "courier-noisy")
     assert names == [f"{method}-{target}" for target in targets for method in ("racing", "default")]
 
 

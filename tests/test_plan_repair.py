@@ -115,6 +115,24 @@ def test_a_run_of_actions_moves_left_of_what_it_conflicts_with() -> None:
     assert fresh(plan.text, task, "noisy").completed_fraction > 0.95
 
 
+@pytest.mark.parametrize("level", ["floor", "slips", "noisy"])
+def test_an_action_the_world_made_impossible_gets_the_way_the_world_made_possible(level: str) -> None:
+    """The courier's ``pick`` needs only the robot at the table, so where the parcel lies on
+    the floor (from the start, or after a slip on the way to the shelf) it fails with every
+    declared need holding, as a fault would make it fail. ``pick_from_floor`` needs what only
+    the world makes true, and that holds there: repair tries it, and keeps it."""
+    from evobt.tasks.courier import SOLVED_TREE
+
+    task = load_task("courier")
+    tidy, plan = make_plan(task), make_plan(task, faults=level, repair=True, seed=1)
+    assert "pick_from_floor" not in tidy.text
+    assert "f( holding? s( parcel_on_floor? pick_from_floor ) s( f( at_table? go_to_table ) pick ) )" in plan.text
+    assert plan.repair.outcome == "it completes every sampled episode" and within_the_rules(plan, task)
+    assert fresh(tidy.text, task, level).completed_fraction < 0.8
+    robust = fresh(SOLVED_TREE, task, level).completed_fraction
+    assert fresh(plan.text, task, level).completed_fraction >= robust - 0.01 >= 0.95
+
+
 class WindyDoor(DoorTask):
     """Walking through fails at random, which no rule can undo."""
 

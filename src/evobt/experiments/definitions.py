@@ -17,6 +17,7 @@ from evobt.rng import MAX_SEED
 from evobt.tasks.base import Task
 from evobt.tasks.bricks.clutter import SOLVED_TREE as CLUTTER_SOLVED
 from evobt.tasks.bricks.task import SOLVED_TREE as BRICKS_SOLVED
+from evobt.tasks.courier import SOLVED_TREE as COURIER_SOLVED
 from evobt.tasks.microwave import SOLVED_TREE as MICROWAVE_SOLVED
 from evobt.tasks.pickplace.pools import pool
 
@@ -165,10 +166,13 @@ PLANNING_TARGETS: tuple[Target, ...] = (
            {"task": "bricks-clutter", "faults": "hard", "episode_budget": BRICKS_CLUTTER_BUDGET}, CLUTTER_SOLVED),
     Target("microwave-noisy", "microwave, noisy",
            {"task": "microwave", "faults": "noisy", "episode_budget": BRICKS_CLUTTER_BUDGET}, MICROWAVE_SOLVED),
+    Target("courier-noisy", "courier, noisy",
+           {"task": "courier", "faults": "noisy", "episode_budget": BRICKS_CLUTTER_BUDGET}, COURIER_SOLVED),
 )
 """Where the planner applies: the paper's scenarios 1 and 3, the brick tower (a task of
-the tutorial's size), the cluttered bricks, and the microwave, whose starts are often not
-the tidy one."""
+the tutorial's size), the cluttered bricks, the microwave, whose starts are often not
+the tidy one, and the courier, whose plan's way fails where the world put the parcel on
+the floor."""
 TRANSFER_TARGETS: tuple[Target, ...] = tuple(
     target for target in TARGETS
     if target.name in ("s1-deterministic", "s1-stoch3", "s2-stoch3", "s3-deterministic", "s3-stoch3")

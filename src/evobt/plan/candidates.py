@@ -20,6 +20,13 @@ changes first:
   the episode), and keeps what the actions after it need, as planned, unless their guard
   holds.
 
+An action that failed with every need of its rule holding failed by a fault, or because
+the world's state made its way impossible: a parcel on the floor, which the plan's ``pick``
+(needing the robot at the table only) cannot take. The rules tell the two apart: where
+another rule for what it was after needs something only the world makes true, and that
+holds, the world has made the other way the one that can work, and it is tried
+(:meth:`Candidates.world_alternatives`); a fault leaves no such mark.
+
 Candidates use the pool's leaves only and are normalised; repair leaves out any that still
 breaks a structural rule.
 """
@@ -112,10 +119,21 @@ class Candidates:
         for position in _positions(root, path):
             yield from self.runs_before(root, position, path, missing, trace)
 
-    def alternatives(self, root: Node, path: Path, state: frozenset[str]) -> Iterator[Node]:
+    def world_alternatives(self, root: Node, culprit: Step, state: frozenset[str]) -> Iterator[Node]:
+        """For an action that failed with every need of its rule holding: the rules that
+        :meth:`alternatives` would add and that need something only the world makes true,
+        holding in ``state``. That the world brought about what such a rule needs marks a
+        state where the plan's way may be impossible rather than unlucky (a parcel on the
+        floor, where only picking it from there can work); a fault leaves no such mark."""
+        path = path_to(root, culprit)
+        assert path is not None, "the culprit is a leaf of the tree"
+        return self.alternatives(root, path, state, world_made_needed=True)
+
+    def alternatives(self, root: Node, path: Path, state: frozenset[str],
+                     world_made_needed: bool = False) -> Iterator[Node]:
         """Another rule for the condition of the nearest achiever branch around the leaf at
         ``path``, as one more child of its Fallback, first or last, where what only the world
-        makes true of its needs holds."""
+        makes true of its needs holds (``world_made_needed``: rules that need some of it only)."""
         for depth in range(len(path) - 1, -1, -1):
             fallback = node_at(root, path[:depth])
             if not (isinstance(fallback, Control) and fallback.kind == FALLBACK):
@@ -126,7 +144,8 @@ class Candidates:
             present = {leaf.token for leaf in leaves(fallback)}
             world_made = set(self.model.world_made())
             for rule in self.planner.usable_achievers(head.token):
-                if rule.action in present or not (set(rule.needs) & world_made) <= state:
+                made_by_world = set(rule.needs) & world_made
+                if rule.action in present or not made_by_world <= state or (world_made_needed and not made_by_world):
                     continue
                 for at in (1, len(fallback.children)):
                     tree = clone(root)

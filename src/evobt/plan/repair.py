@@ -9,7 +9,8 @@ episodes is one learning scores); a task whose episodes are expensive may name a
 episode ends short of the goal, the leaf whose failure stopped the tree on its last tick
 says what is missing, and each way of bringing it about is a candidate tree
 (:mod:`evobt.plan.candidates`). A leaf that had what it needs failed by a fault, which no
-rule undoes.
+rule undoes, unless the world made what another way needs true (a parcel on the floor):
+then that way is tried as well.
 
 Each candidate plays the episode that failed and the next failing ones; the best there
 (then the smallest) play every sampled episode, and the first that completes more of them
@@ -113,6 +114,7 @@ class _Repairer:
         self.batch = episode_scorer(getattr(self.task, "planning_task", self.task), level, repair_seed(seed))
         self.candidates = Candidates(planner)
         self.pool_leaves = set(planner.task.pools[planner.pool].leaves)
+        self.world_made = frozenset(self.model.world_made())
         self.played = 0
         self.scored: dict[tuple[Tree, bool], Outcomes] = {}
 
@@ -191,13 +193,21 @@ class _Repairer:
             if culprit is None:
                 continue
             missing = self.candidates.missing(culprit, trace.state)
+            screen = failing[failing.index(k):][:SCREEN]
             if not missing:
+                # Every declared need held: a fault, unless the world's state made the way impossible.
+                mark = (id(culprit), trace.state & self.world_made)
+                if mark[1] and mark not in tried:
+                    tried.add(mark)
+                    found = self.best(root, self.candidates.world_alternatives(root, culprit, trace.state), screen,
+                                      outcomes)
+                    if found is not None:
+                        return found, by_faults
                 by_faults += 1
                 continue
             if (id(culprit), missing) in tried:
                 continue
             tried.add((id(culprit), missing))
-            screen = failing[failing.index(k):][:SCREEN]
             found = self.best(root, self.candidates.for_leaf(root, culprit, missing, trace), screen, outcomes)
             if found is not None:
                 return found, by_faults

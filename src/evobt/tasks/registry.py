@@ -1,4 +1,4 @@
-"""Finding a task by name: ``pickplace``, ``bricks``, ``bricks-clutter``, ``microwave``, ``mujoco``, or
+"""Finding a task by name: ``pickplace``, ``bricks``, ``bricks-clutter``, ``microwave``, ``courier``, ``mujoco``, or
 ``package.module:NAME`` of a user.
 
 ``NAME`` may be a Task object, a Task class, or a function returning a Task; it is
@@ -22,6 +22,7 @@ BUILT_IN = {
     "bricks": "evobt.tasks.bricks:BricksTask",
     "bricks-clutter": "evobt.tasks.bricks:ClutteredBricksTask",
     "microwave": "evobt.tasks.microwave:MicrowaveTask",
+    "courier": "evobt.tasks.courier:CourierTask",
     "mujoco": "evobt.sims.mujoco.task:MujocoTask",
 }
 """By module path, so that a task of a higher layer (MuJoCo, under ``sims``) is named here without an import."""
