@@ -49,3 +49,48 @@ class TwoTickAction:
         elif self.memory == Status.RUNNING:
             self.memory = Status.SUCCESS if self.perform() else Status.FAILURE
         return self.memory
+
+
+class CheckedAction:
+    """An action that looks before it acts. Its effect holds already (``done()``): SUCCESS
+    at once, nothing done. It cannot be done (not ``possible()``): ``refuse()``, then
+    FAILURE at once. Otherwise RUNNING for one tick, then ``perform()``'s result; a halt
+    or a new start begins again."""
+
+    __slots__ = ("acting", "done", "perform", "possible", "refuse")
+
+    def __init__(self, done: Callable[[], bool], possible: Callable[[], bool], perform: Callable[[], bool],
+                 refuse: Callable[[], object] = lambda: None) -> None:
+        self.done, self.possible, self.perform, self.refuse = done, possible, perform, refuse
+        self.acting = False
+
+    def initialise(self) -> None:
+        self.acting = False
+
+    def update(self) -> Status:
+        if self.acting:
+            self.acting = False
+            return Status.SUCCESS if self.perform() else Status.FAILURE
+        if self.done():
+            return Status.SUCCESS
+        if not self.possible():
+            self.refuse()
+            return Status.FAILURE
+        self.acting = True
+        return Status.RUNNING
+
+
+class InstantAction:
+    """An action done within the tick it is ticked in, such as a glance: ``perform()``'s
+    result at once; never RUNNING."""
+
+    __slots__ = ("perform",)
+
+    def __init__(self, perform: Callable[[], bool]) -> None:
+        self.perform = perform
+
+    def initialise(self) -> None:
+        pass
+
+    def update(self) -> Status:
+        return Status.SUCCESS if self.perform() else Status.FAILURE

@@ -1,4 +1,5 @@
-"""Finding a task by name: ``pickplace``, ``bricks``, ``bricks-clutter``, ``microwave``, ``courier``, ``mujoco``, or
+"""Finding a task by name: ``pickplace``, ``bricks``, ``bricks-clutter``, ``microwave``, ``courier``, the chores
+(``dishes``, ``restock``, ``assembly``, ``assembly-3`` to ``assembly-9``), ``mujoco``, or
 ``package.module:NAME`` of a user.
 
 ``NAME`` may be a Task object, a Task class, or a function returning a Task; it is
@@ -23,6 +24,10 @@ BUILT_IN = {
     "bricks-clutter": "evobt.tasks.bricks:ClutteredBricksTask",
     "microwave": "evobt.tasks.microwave:MicrowaveTask",
     "courier": "evobt.tasks.courier:CourierTask",
+    "dishes": "evobt.tasks.chores.dishes:DishesTask",
+    "restock": "evobt.tasks.chores.restock:RestockTask",
+    "assembly": "evobt.tasks.chores.assembly:AssemblyTask",
+    **{f"assembly-{steps}": f"evobt.tasks.chores.assembly:ASSEMBLY_{steps}" for steps in range(3, 10)},
     "mujoco": "evobt.sims.mujoco.task:MujocoTask",
 }
 """By module path, so that a task of a higher layer (MuJoCo, under ``sims``) is named here without an import."""

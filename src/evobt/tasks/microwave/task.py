@@ -24,9 +24,8 @@ import tomllib
 from collections.abc import Callable, Mapping
 from importlib import resources
 
-from evobt.engine.leaves import Condition
+from evobt.engine.leaves import CheckedAction, Condition
 from evobt.engine.nodes import Behavior
-from evobt.engine.status import Status
 from evobt.genome.tokens import Tree, Vocabulary, tree_length
 from evobt.rng import RandomStream
 from evobt.tasks.base import EpisodeOutcome, Pool, SimulatorTask
@@ -79,34 +78,6 @@ ACTIONS: dict[str, tuple[Callable[[Kitchen], bool], Callable[[Kitchen], bool], C
 }
 
 
-class KitchenAction:
-    """An action of the robot. Its effect holds already: SUCCESS at once, nothing done. It
-    cannot be done: refused at once (FAILURE). Otherwise RUNNING for one tick, then the
-    transition's result; a halt or a new start begins again."""
-
-    __slots__ = ("acting", "done", "kitchen", "perform", "possible")
-
-    def __init__(self, kitchen: Kitchen, done: Callable[[Kitchen], bool], possible: Callable[[Kitchen], bool],
-                 perform: Callable[[Kitchen], bool]) -> None:
-        self.kitchen, self.done, self.possible, self.perform = kitchen, done, possible, perform
-        self.acting = False
-
-    def initialise(self) -> None:
-        self.acting = False
-
-    def update(self) -> Status:
-        if self.acting:
-            self.acting = False
-            return Status.SUCCESS if self.perform(self.kitchen) else Status.FAILURE
-        if self.done(self.kitchen):
-            return Status.SUCCESS
-        if not self.possible(self.kitchen):
-            self.kitchen.refuse()
-            return Status.FAILURE
-        self.acting = True
-        return Status.RUNNING
-
-
 def _data(file: str) -> str:
     return resources.files("evobt.tasks.microwave").joinpath(file).read_text(encoding="utf-8")
 
@@ -155,7 +126,8 @@ class MicrowaveTask(SimulatorTask):
         if token in CONDITIONS:
             check = CONDITIONS[token]
             return Condition(lambda: check(world))
-        return KitchenAction(world, *ACTIONS[token])
+        done, possible, perform = ACTIONS[token]
+        return CheckedAction(lambda: done(world), lambda: possible(world), lambda: perform(world), world.refuse)
 
     def outcome(self, world: Kitchen, tree: Tree, ticks: int) -> EpisodeOutcome:
         return EpisodeOutcome(kitchen_fitness(world, tree_length(tree)), world.task_done(), world.time, ticks)

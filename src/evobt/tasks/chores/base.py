@@ -1,0 +1,41 @@
+"""What the chores share: leaves made from tables of conditions, glances and actions.
+
+A chore's *glance* (a look, a scan, a check) is done within its tick and sets what the
+robot last saw; its other actions look before they act (:class:`CheckedAction`): done
+already, SUCCESS at once; impossible, FAILURE at once; else one tick RUNNING, then the
+result, which a fault may make a failure.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from evobt.engine.leaves import CheckedAction, Condition, InstantAction
+from evobt.engine.nodes import Behavior
+from evobt.tasks.base import SimulatorTask
+
+Check = Callable[[Any], bool]
+
+
+class ChoreTask(SimulatorTask):
+    """A :class:`SimulatorTask` whose leaves come from three tables, keyed by token:
+    ``conditions`` (a check of the world), ``glances`` (an instant action) and
+    ``actions`` (``(done, possible, perform)``)."""
+
+    conditions: Mapping[str, Check]
+    glances: Mapping[str, Check]
+    actions: Mapping[str, tuple[Check, Check, Check]]
+
+    def noise_free(self, faults: str) -> bool:
+        return self.fault_levels[faults].noise_free
+
+    def make_behavior(self, token: str, world: Any) -> Behavior:
+        if token in self.conditions:
+            check = self.conditions[token]
+            return Condition(lambda: check(world))
+        if token in self.glances:
+            glance = self.glances[token]
+            return InstantAction(lambda: glance(world))
+        done, possible, perform = self.actions[token]
+        return CheckedAction(lambda: done(world), lambda: possible(world), lambda: perform(world))
