@@ -39,6 +39,7 @@ from evobt.gp.config import EXECUTION_FIELDS, LearnConfig, load_config_file, mak
 from evobt.gp.search import Conclusion, GenerationRecord, SearchState
 from evobt.gp.searches import make_search
 from evobt.learn import checkpoint
+from evobt.learn.completion import final_warning
 from evobt.learn.files import atomic_write_text
 from evobt.learn.lock import folder_lock
 from evobt.learn.outputs import CurvePoint, write_best, write_curve, write_final, write_tree_picture
@@ -157,6 +158,11 @@ class LearningSession:
         meta = self._meta("running")
         if init_sources:
             meta["init_sources"] = list(init_sources)
+        warning = self._random_trees_warning()
+        if warning:
+            meta["warnings"] = [warning]
+            if not self.quiet:
+                print(warning, file=sys.stderr)
         self.folder.write_meta(meta)
         for stale in (checkpoint.GENOMES, checkpoint.CURRENT, checkpoint.PREVIOUS):
             (self.folder.checkpoints / stale).unlink(missing_ok=True)
@@ -168,6 +174,16 @@ class LearningSession:
         self._after_generation(state)
         self._checkpoint(state)
         return state
+
+    def _random_trees_warning(self) -> str | None:
+        """The pre-start check (:func:`evobt.learn.completion.random_trees_check`), for a run
+        whose first generation is random trees only."""
+        from evobt.learn.completion import random_trees_check
+
+        starts_from_plan = self.config.start_from_plan and getattr(self.task, "planning_model", None) is not None
+        if self.config.initial_trees or starts_from_plan:
+            return None
+        return random_trees_check(self.config, self.task)
 
     def resume(self) -> SearchState:
         snapshot, used = checkpoint.read_snapshot(self.folder.checkpoints)
@@ -328,16 +344,25 @@ class LearningSession:
                 self._mark_interrupted()
                 raise
             progress.close()
-        self._write_outputs(state, final=True, conclusion=conclusion)
+        success_rate = self._write_outputs(state, final=True, conclusion=conclusion)
         meta = self.folder.read_meta()
+        stop_reason = "time limit reached" if timed_out else self.search.stop_reason(state)
         meta.update(
             status="finished",
             finished=_now(),
             wall_s=round(self._clock(), 3),
             search=self.search.name,
-            stop_reason="time limit reached" if timed_out else self.search.stop_reason(state),
+            stop_reason=stop_reason,
             episodes=state.cache.episodes + conclusion.extra_episodes,
         )
+        warning = final_warning(self.task, success_rate, self.config.final_episodes, stop_reason)
+        if warning:
+            meta["warnings"] = [*meta.get("warnings", []), warning]  # type: ignore[misc]
+            if progress.enabled:  # the progress line ends on the warning
+                progress.stage(warning)
+                progress.close()
+            elif not self.quiet:
+                print(warning, file=sys.stderr)
         meta["evolution_s"] = round(evolved_s, 3)
         if self.config.confirm_in:
             meta["confirm_in_s"] = round(confirm_s, 3)
@@ -377,7 +402,9 @@ class LearningSession:
         meta.update(status="interrupted", interrupted=_now())
         self.folder.write_meta(meta)
 
-    def _write_outputs(self, state: SearchState, final: bool, conclusion: Conclusion | None = None) -> None:
+    def _write_outputs(self, state: SearchState, final: bool, conclusion: Conclusion | None = None) -> float:
+        """The run's files; with ``final``, final.json too. The share of the fresh episodes
+        the reported tree completes (0 before final)."""
         if conclusion is None:
             evaluations = state.cache.evaluations(state.best_tree)
             conclusion = Conclusion(state.best_tree, state.best_fitness, evaluations)
@@ -397,6 +424,8 @@ class LearningSession:
             values, completed = score([best] * count, range(count))
             write_final(path / "final.json", best, list(values), list(completed), self.config.faults, seed,
                         self.confirmation)
+            return sum(completed) / count
+        return 0.0
 
     def _meta(self, status: str) -> dict[str, object]:
         return {
