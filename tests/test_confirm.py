@@ -373,3 +373,32 @@ def test_of_candidates_that_behave_alike_only_the_first_is_played() -> None:
         assert distinct(confirmer, [FIG1, first, second, FIG1]) == [FIG1, first]
     finally:
         confirmer.close()
+
+
+UNTIDY = tuple(FIG1_TEXT.replace(" pick ", " f( pick ) ").split())
+"""Fig. 1 with a one-child Fallback around ``pick``: what only the tidy step takes away."""
+RELOCALISING = tuple("f( task_done? s( f( have_block? s( localise tuck up move_pick0 down pick ) ) up localise "
+                     "move_place down place ) )".split())
+"""A tidy tree at stoch3 (its second ``localise`` pays there) that fails in Sweeping."""
+
+
+def test_a_runner_up_is_played_and_reported_as_the_run_s_tidying_gives_it(tmp_path: Path) -> None:
+    from evobt.learn.session import LearningSession, RunFolder
+
+    config, task, checker = confirming(tidy_episodes=2000)
+    session = LearningSession(config, RunFolder(tmp_path / "run"), quiet=True)
+    tidied = session._tidying(checker, lambda text: None)
+    assert tidied(UNTIDY) == FIG1 and tidied(RELOCALISING) == RELOCALISING
+    result = confirm_in_detail(config, task, [RELOCALISING, UNTIDY], checker, tidied=tidied)
+    assert result.holds and result.chosen.tree == FIG1
+    assert [checked.tree for checked in result.tried] == [RELOCALISING, FIG1]
+    untidied = confirm_in_detail(config, task, [RELOCALISING, UNTIDY], checker)
+    assert untidied.chosen.tree == UNTIDY
+
+
+def test_a_run_that_does_not_tidy_plays_its_runners_up_as_they_are(tmp_path: Path) -> None:
+    from evobt.learn.session import LearningSession, RunFolder
+
+    config, _, checker = confirming(tidy_episodes=0)
+    session = LearningSession(config, RunFolder(tmp_path / "run"), quiet=True)
+    assert session._tidying(checker, lambda text: None)(UNTIDY) == UNTIDY

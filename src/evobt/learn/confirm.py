@@ -80,13 +80,21 @@ def confirm_in_detail(
     checker: StructureChecker,
     engine: str = "auto",
     tell: Callable[[str], None] = lambda text: None,
+    tidied: Callable[[Tree], Tree] = lambda tree: tree,
 ) -> Confirmation:
     """The first of ``candidates`` (best first) that holds clearly in ``config.confirm_in``, else a
-    repaired one that does, else the tree played that holds losing least."""
+    repaired one that does, else the tree played that holds losing least. Each candidate is
+    played as ``tidied`` gives it (the run's tidying, for a runner-up that never had it), so a
+    reported candidate is tidy too."""
     confirmer = Confirmer(config, machine, engine, tell)
     tried: list[Checked] = []
+    played_trees: set[Tree] = set()
     try:
-        for number, tree in enumerate(distinct(confirmer, candidates)[: config.confirm_in_candidates], start=1):
+        for number, candidate in enumerate(distinct(confirmer, candidates)[: config.confirm_in_candidates], start=1):
+            tree = tidied(candidate)
+            if tree in played_trees:
+                continue
+            played_trees.add(tree)
             checked = confirmer.check(tree, f"candidate {number}")
             tried.append(checked)
             if checked.holds_clearly(confirmer.slack):

@@ -33,17 +33,19 @@ import tomli_w
 from evobt.errors import EvobtError
 from evobt.evaluate.scoring import make_task_scorer
 from evobt.evaluate.workers import WorkerScorer, make_run_scorer
-from evobt.genome.tokens import FALLBACK, SEQUENCE, UP
+from evobt.genome.tokens import FALLBACK, SEQUENCE, UP, Tree
 from evobt.gp.cache import ENTRIES_KEPT, FitnessCache
 from evobt.gp.config import EXECUTION_FIELDS, LearnConfig, load_config_file, make_config, same_run
 from evobt.gp.search import Conclusion, GenerationRecord, SearchState
 from evobt.gp.searches import make_search
+from evobt.gp.structure import StructureChecker
 from evobt.learn import checkpoint
 from evobt.learn.completion import final_warning
 from evobt.learn.files import atomic_write_text
 from evobt.learn.lock import folder_lock
 from evobt.learn.outputs import CurvePoint, write_best, write_curve, write_final, write_tree_picture
 from evobt.learn.progress import Progress
+from evobt.learn.stones import with_stepping_stones
 from evobt.rng import RandomStream, mix64
 from evobt.version import __version__
 
@@ -150,14 +152,17 @@ class LearningSession:
     def _clock(self) -> float:
         return self._wall_before + time.monotonic() - self._started
 
-    def start_new(self, init_sources: Sequence[str] = ()) -> SearchState:
+    def start_new(self, init_sources: Sequence[str] = (), stones: dict[str, Any] | None = None) -> SearchState:
         """Generation 0 in a fresh folder; ``init_sources`` (where the configuration's
-        initial trees came from) goes into ``meta.json`` as a record only."""
+        initial trees came from) and ``stones`` (what the stepping stones search did, if it
+        gave them) go into ``meta.json`` as a record only."""
         self.folder.create()
         atomic_write_text(self.folder.config, tomli_w.dumps(self.config.to_dict()))
         meta = self._meta("running")
         if init_sources:
             meta["init_sources"] = list(init_sources)
+        if stones is not None:
+            meta["stepping_stones"] = stones
         warning = self._random_trees_warning()
         if warning:
             meta["warnings"] = [warning]
@@ -380,13 +385,13 @@ class LearningSession:
         """The reported tree among the final candidates that holds in ``confirm_in`` too
         (:mod:`evobt.learn.confirm`), with its state-machine estimate on the confirmation episodes."""
         from evobt.gp.racing.final_choice import confirmed_estimate
-        from evobt.gp.structure import StructureChecker
         from evobt.learn.confirm import confirm_in_detail
 
         vocabulary = self.task.pools[self.config.pool].vocabulary
         checker = StructureChecker(vocabulary.conditions, vocabulary.actions)
         candidates = list(dict.fromkeys([conclusion.tree, *conclusion.runners_up]))
-        result = confirm_in_detail(self.config, self.task, candidates, checker, self.engine, tell)
+        result = confirm_in_detail(self.config, self.task, candidates, checker, self.engine, tell,
+                                   tidied=self._tidying(checker, tell))
         self.confirmation = result.as_dict(self.config.confirm_in_slack)
         chosen = result.chosen.tree
         spent = conclusion.extra_episodes + result.machine_episodes
@@ -396,6 +401,23 @@ class LearningSession:
             spent += self.config.confirm_episodes
         stages = {**conclusion.stages, "confirmed_in": self.confirmation}
         return replace(conclusion, extra_episodes=spent, stages=stages)
+
+    def _tidying(self, checker: StructureChecker, tell: Callable[[str], None]) -> Callable[[Tree], Tree]:
+        """The run's tidying (``tidy_episodes``) of a tree, on the episodes the reported tree
+        was tidied on; the tree itself when the run does not tidy."""
+        from evobt.gp.cache import on_common_episodes
+        from evobt.gp.racing.final_choice import TIDY_BASE
+        from evobt.gp.racing.tidy import tidy
+        from evobt.tasks.base import noise_free
+
+        count = self.config.tidy_episodes if not noise_free(self.task, self.config.faults) else 1
+        if not self.config.tidy_episodes:
+            return lambda tree: tree
+
+        def score_on(trees: Sequence[Tree], base: int, number: int) -> list[list[float]]:
+            return [values for values, _ in on_common_episodes(self.scorer, trees, range(base, base + number))]
+
+        return lambda tree: tidy(tree, score_on, checker, base=TIDY_BASE, count=count, tell=tell).tree
 
     def _mark_interrupted(self) -> None:
         meta = self.folder.read_meta()
@@ -524,16 +546,17 @@ def learn(
     where they came from.
     """
     folder = RunFolder(out or default_folder(config))
-    session = LearningSession(
-        config, folder, engine=engine, quiet=quiet,
-        checkpoint_generations=checkpoint_generations, checkpoint_seconds=checkpoint_seconds,
-    )
     with folder_lock(folder.path):
         if folder.holds_run():
             raise EvobtError(f"{folder.path} already holds a run; continue it with --resume {folder.path}")
+        config, stones = with_stepping_stones(config, quiet)
+        session = LearningSession(
+            config, folder, engine=engine, quiet=quiet,
+            checkpoint_generations=checkpoint_generations, checkpoint_seconds=checkpoint_seconds,
+        )
         try:
             session.start_workers()
-            state = session.start_new(init_sources)
+            state = session.start_new(init_sources, stones)
         except BaseException:
             session.close()
             raise
