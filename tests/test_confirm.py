@@ -377,8 +377,9 @@ def test_of_candidates_that_behave_alike_only_the_first_is_played() -> None:
 
 UNTIDY = tuple(FIG1_TEXT.replace(" pick ", " f( pick ) ").split())
 """Fig. 1 with a one-child Fallback around ``pick``: what only the tidy step takes away."""
-RELOCALISING = tuple("f( task_done? s( f( have_block? s( localise tuck up move_pick0 down pick ) ) up localise "
-                     "move_place down place ) )".split())
+RELOCALISING_TEXT = ("f( task_done? s( f( have_block? s( localise tuck up move_pick0 down pick ) ) up localise "
+                     "move_place down place ) )")
+RELOCALISING = tuple(RELOCALISING_TEXT.split())
 """A tidy tree at stoch3 (its second ``localise`` pays there) that fails in Sweeping."""
 
 

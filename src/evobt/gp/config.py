@@ -130,6 +130,10 @@ class LearnConfig:
     # the plan (start_from_plan, --init plan) is repaired on sampled episodes of the run's
     # fault level, drawn from its seed (evobt.plan.repair); false, the tidy plan
     plan_repair: bool = False
+    # with no initial trees and no planning model, when random trees complete no episode:
+    # a search for stepping stones (evobt.gp.stepping_stones) of at most this many episodes
+    # gives generation 0 its trees (recorded in initial_trees); 0: none
+    stepping_stones: int = 0
     # the evobt version that wrote this configuration (empty: this version)
     version: str = ""
 
@@ -200,7 +204,7 @@ class LearnConfig:
             for name in POLISH_FIELDS:
                 del values[name]
         for name in ("polish_branches", "polish_quick_screen", "time_limit_s", "stop_patience", "stop_min_generations",
-                     "tidy_episodes"):
+                     "tidy_episodes", "stepping_stones"):
             if name in values and not values[name]:
                 del values[name]
         if not values["confirm_in"]:
@@ -347,6 +351,8 @@ def _check_racing(config: LearnConfig) -> None:
         )
     if not 0 <= config.tidy_episodes <= 10_000_000:
         raise EvobtError(f"tidy_episodes must be from 0 (no tidying) to 10000000, not {config.tidy_episodes}")
+    if not 0 <= config.stepping_stones <= 100_000_000:
+        raise EvobtError(f"stepping_stones must be from 0 (none) to 100000000 episodes, not {config.stepping_stones}")
     if config.stop_min_generations < 0:
         raise EvobtError(f"stop_min_generations must be 0 or positive, not {config.stop_min_generations}")
     for name in ("select_episodes", "confirm_episodes", "polish_screen", "polish_check"):

@@ -1,0 +1,103 @@
+"""Stepping stones: trees kept for what they make happen, the episodes they are watched on,
+and how a run starts from them where random trees complete nothing."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from evobt.evaluate.scoring import make_task_scorer
+from evobt.genome import read_tree
+from evobt.gp.config import load_config_file, make_config
+from evobt.gp.presets import PRESETS
+from evobt.gp.stepping_stones import EPISODES, STOP_COMPLETED, Archive, Played, bucket, play_watched, stepping_stones
+from evobt.learn import learn
+from evobt.tasks import load_task
+from evobt.tasks.chores import AssemblyTask
+from test_learn_completion import ButtonTask
+
+SHORT = {"episode_budget": 60_000, "stop_min_generations": 0, "select_episodes": 200, "confirm_episodes": 200,
+         "polish_check": 2000, "polish_screen": 100, "tidy_episodes": 1000, "final_episodes": 200, "workers": 1}
+"""The default preset cut short, for a run that takes seconds."""
+
+
+def test_buckets_count_a_thing_done_again_ever_more_coarsely() -> None:
+    assert [bucket(count) for count in (0, 1, 2, 3, 4, 7, 8, 50)] == [0, 1, 2, 2, 3, 3, 4, 4]
+
+
+def test_watching_counts_each_condition_turning_true_and_false_and_changes_nothing() -> None:
+    task = AssemblyTask(3)
+    tree = read_tree(task.solved_tree, task.vocabulary)
+    played = play_watched(task, "deterministic", tree, seed=5)
+    values, completed = make_task_scorer(task, "deterministic", 5)([tree] * EPISODES, range(EPISODES))
+    assert played.completed == sum(completed) == EPISODES
+    assert math.isclose(played.fitness, math.fsum(values) / EPISODES)
+    # each of 4 episodes: two parts fetched, drilled and stowed; one check that saw a part
+    # first and one that saw the bin empty; one shipping
+    conditions = task.vocabulary.conditions
+    events = dict(zip([(name, turn) for name in conditions for turn in ("false", "true")], played.cell, strict=True))
+    assert events[("part_in_fixture?", "true")] == events[("part_in_fixture?", "false")] == bucket(8)
+    assert events[("drilled?", "true")] == bucket(8)
+    assert events[("part_seen?", "true")] == events[("bin_seen_empty?", "true")] == bucket(4)
+    assert events[("shipped?", "true")] == bucket(4) and events[("shipped?", "false")] == 0
+
+
+def test_a_cell_keeps_its_fittest_tree_and_the_shorter_of_equals() -> None:
+    archive = Archive({})
+    cell = (1, 0)
+    assert archive.offer(("a",), Played(-3.0, 0, cell))
+    assert not archive.offer(("b",), Played(-4.0, 0, cell))
+    assert archive.offer(("s(", "a", "b", ")"), Played(-2.0, 0, cell))
+    assert not archive.offer(("s(", "a", "c", ")"), Played(-2.0, 0, cell))
+    assert archive.offer(("c",), Played(-2.0, 0, cell))
+    assert archive.offer(("d",), Played(-9.0, 1, (2, 0)))
+    assert archive.best(2) == [("d",), ("c",)]  # completing comes first
+
+
+def test_the_search_finds_a_tree_that_completes_where_random_trees_never_do_and_repeats() -> None:
+    task = AssemblyTask(3)
+    vocabulary = task.vocabulary
+    found = [stepping_stones(task, "noisy", vocabulary.conditions, vocabulary.actions, seed=3, budget=200_000,
+                             hand_on=10, initial_length=4) for _ in range(2)]
+    assert found[0] is not None and found[0] == found[1]
+    assert found[0].completes >= STOP_COMPLETED and len(found[0].trees) == 10
+    assert found[0].episodes < 200_000
+    best = found[0].trees[0]
+    assert play_watched(task, "noisy", best, seed=123, episodes=40).completed > 0
+
+
+def test_where_a_random_tree_completes_no_stepping_stones_are_searched() -> None:
+    task = ButtonTask()
+    assert stepping_stones(task, "deterministic", ("pressed?",), ("press", "wait"), seed=1, budget=10_000,
+                           hand_on=5, initial_length=4) is None
+
+
+def test_only_the_default_searches_for_stepping_stones_and_old_configurations_read_as_before() -> None:
+    assert PRESETS["default"]["stepping_stones"] > 0
+    assert all("stepping_stones" not in values for name, values in PRESETS.items() if name != "default")
+    assert "stepping_stones" not in make_config({"preset": "racing"}).to_dict()
+
+
+def test_a_default_run_starts_from_stepping_stones_and_records_them(tmp_path: Path) -> None:
+    config = make_config({"task": "assembly-4", "seed": 2, **SHORT})
+    result = learn(config, tmp_path / "run", quiet=True)
+    meta = json.loads((tmp_path / "run" / "meta.json").read_text())
+    stones = meta["stepping_stones"]
+    assert stones["best_completes"] >= STOP_COMPLETED and stones["episodes"] > 0
+    recorded = load_config_file(tmp_path / "run" / "config.toml")
+    assert len(recorded["initial_trees"]) == stones["trees"]
+    final = json.loads((tmp_path / "run" / "final.json").read_text())
+    assert final["success_rate"] > 0.5 and "warnings" not in meta
+    # the recorded configuration repeats the run without searching again
+    again = learn(make_config(recorded), tmp_path / "again", quiet=True)
+    assert "stepping_stones" not in json.loads((tmp_path / "again" / "meta.json").read_text())
+    assert again.best_text == result.best_text
+
+
+def test_a_task_with_a_planning_model_starts_from_its_plan_not_from_stepping_stones(tmp_path: Path) -> None:
+    config = make_config({"task": "courier", "seed": 1, **SHORT})
+    assert config.initial_trees  # the plan
+    learn(config, tmp_path / "run", quiet=True)
+    assert "stepping_stones" not in json.loads((tmp_path / "run" / "meta.json").read_text())
+    assert load_task("courier").planning_model is not None
