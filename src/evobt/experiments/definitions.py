@@ -17,6 +17,9 @@ from evobt.rng import MAX_SEED
 from evobt.tasks.base import Task
 from evobt.tasks.bricks.clutter import SOLVED_TREE as CLUTTER_SOLVED
 from evobt.tasks.bricks.task import SOLVED_TREE as BRICKS_SOLVED
+from evobt.tasks.chores.assembly import AssemblyTask
+from evobt.tasks.chores.dishes import SOLVED_TREE as DISHES_SOLVED
+from evobt.tasks.chores.restock import SOLVED_TREE as RESTOCK_SOLVED
 from evobt.tasks.courier import SOLVED_TREE as COURIER_SOLVED
 from evobt.tasks.microwave import SOLVED_TREE as MICROWAVE_SOLVED
 from evobt.tasks.pickplace.pools import pool
@@ -191,6 +194,27 @@ PLANNING = Comparison(
     plans=True,
     plans_from="default",
 )
+CHORES_TARGETS: tuple[Target, ...] = (
+    Target("dishes-noisy", "dishes, noisy", {"task": "dishes", "faults": "noisy"}, DISHES_SOLVED),
+    Target("restock-noisy", "restock, noisy", {"task": "restock", "faults": "noisy"}, RESTOCK_SOLVED),
+    Target("assembly-noisy", "assembly (six steps), noisy", {"task": "assembly", "faults": "noisy"},
+           AssemblyTask(6).solved_tree),
+)
+"""Chains of actions per item with no planning model and a fitness paid at the end."""
+CHORES = Comparison(
+    CHORES_TARGETS,
+    (Method("default-0.9.0", "the default of evobt 0.9.0 (no stepping stones)", {"preset": "default",
+                                                                                "stepping_stones": 0}),
+     Method("default", "default", {"preset": "default"})),
+    tidiness=20_000,
+)
+CHAIN_STEPS = tuple(range(3, 10))
+CHAINS = Comparison(
+    tuple(Target(f"assembly-{steps}", f"assembly, {steps} steps, noisy", {"task": f"assembly-{steps}",
+                 "faults": "noisy"}, AssemblyTask(steps).solved_tree) for steps in CHAIN_STEPS),
+    (Method("default", "default", {"preset": "default"}),),
+)
+"""The limit: the assembly chain from three steps to nine, the default on each."""
 
 
 def run_seed(experiment_seed: int, condition: str, index: int) -> int:
@@ -258,6 +282,20 @@ EXPERIMENTS: dict[str, Experiment] = {
         PLANNING.conditions(),
         threshold=None,
         comparison=PLANNING,
+    ),
+    "chores": Experiment(
+        "chores",
+        "Learning where nothing shows the way: chains per item, no planning model, a fitness paid at the end",
+        CHORES.conditions(),
+        threshold=None,
+        comparison=CHORES,
+    ),
+    "chains": Experiment(
+        "chains",
+        "How long a chain the default learns: the assembly task from three steps to nine",
+        CHAINS.conditions(),
+        threshold=None,
+        comparison=CHAINS,
     ),
 }
 
