@@ -46,13 +46,14 @@ def test_watching_counts_each_condition_turning_true_and_false_and_changes_nothi
 def test_a_cell_keeps_its_fittest_tree_and_the_shorter_of_equals() -> None:
     archive = Archive({})
     cell = (1, 0)
-    assert archive.offer(("a",), Played(-3.0, 0, cell))
-    assert not archive.offer(("b",), Played(-4.0, 0, cell))
-    assert archive.offer(("s(", "a", "b", ")"), Played(-2.0, 0, cell))
-    assert not archive.offer(("s(", "a", "c", ")"), Played(-2.0, 0, cell))
-    assert archive.offer(("c",), Played(-2.0, 0, cell))
-    assert archive.offer(("d",), Played(-9.0, 1, (2, 0)))
+    assert archive.offer(Played(("a",), -3.0, 0, cell))
+    assert not archive.offer(Played(("b",), -4.0, 0, cell))
+    assert archive.offer(Played(("s(", "a", "b", ")"), -2.0, 0, cell))
+    assert not archive.offer(Played(("s(", "a", "c", ")"), -2.0, 0, cell))
+    assert archive.offer(Played(("c",), -2.0, 0, cell))
+    assert archive.offer(Played(("d",), -9.0, 1, (2, 0)))
     assert archive.best(2) == [("d",), ("c",)]  # completing comes first
+    assert archive.fittest().tree == ("c",) and archive.fittest_completing_nothing() == -2.0
 
 
 def test_the_search_finds_a_tree_that_completes_where_random_trees_never_do_and_repeats() -> None:
@@ -84,7 +85,7 @@ def test_a_default_run_starts_from_stepping_stones_and_records_them(tmp_path: Pa
     result = learn(config, tmp_path / "run", quiet=True)
     meta = json.loads((tmp_path / "run" / "meta.json").read_text())
     stones = meta["stepping_stones"]
-    assert stones["best_completes"] >= STOP_COMPLETED and stones["episodes"] > 0
+    assert stones["fittest_completes"] >= STOP_COMPLETED and stones["episodes"] > 0
     recorded = load_config_file(tmp_path / "run" / "config.toml")
     assert len(recorded["initial_trees"]) == stones["trees"]
     final = json.loads((tmp_path / "run" / "final.json").read_text())

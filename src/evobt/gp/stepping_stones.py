@@ -13,9 +13,11 @@ after each action's tick; what it did is how often each condition turned true (b
 0, 1, 2-3, 4-7, 8 or more times). Trees that did the same share a *cell* of an archive,
 which keeps the fittest of them. Parents are drawn from the cells evenly, so a tree that
 grasped a dish, the first of its kind, breeds as much as the best tree so far, and its
-offspring go on to rinse it. The search stops once a tree completes every one of its
-episodes (or its budget is spent), and hands the archive's best trees to the main search
-as its first generation (:func:`stepping_stones`).
+offspring go on to rinse it. The search stops once its fittest tree completes half of
+its episodes (or its budget is spent): from there the task's own fitness, which pays for
+completing, shows the way; a tree that completes only now and then, but is less fit than
+one that does nothing, would be lost at once. It hands the archive's best trees to the main search as its first
+generation (:func:`stepping_stones`).
 
 It needs a task that plays its own episodes (:class:`~evobt.tasks.base.SimulatorTask`),
 whose conditions can be asked at any moment.
@@ -23,11 +25,13 @@ whose conditions can be asked at any moment.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from evobt.engine.flat import flat_tree
+from evobt.engine.leaves import Condition
 from evobt.engine.nodes import Behavior
 from evobt.engine.status import Status
 from evobt.genome.tokens import Tree, tree_length
@@ -35,10 +39,13 @@ from evobt.gp.paper.operators import ADD, CHANGE, DELETE, Operators
 from evobt.rng import RandomStream, mix64
 from evobt.tasks.base import SimulatorTask
 
-EPISODES = 4
+EPISODES = 8
 """Common episodes each tree is played on."""
-STOP_COMPLETED = 2
-"""The search stops once a tree completes this many of its episodes."""
+STOP_COMPLETED = 4
+"""The search stops once its fittest tree completes this many of its episodes and, on
+:data:`CHECK_EPISODES` others, is fitter than every tree that completes nothing: the main
+search, which goes by fitness, then starts from a tree that completes the task."""
+CHECK_EPISODES = 64
 BATCH = 64
 """Offspring bred between two looks at the stopping rule."""
 FIRST_TREES = 256
@@ -58,20 +65,24 @@ class _Watcher:
     """How often each condition of the vocabulary turned true, and false, during an episode."""
 
     def __init__(self, checks: Sequence[Behavior]) -> None:
-        self.checks = checks
+        self.reads = [_reader(check) for check in checks]
         self.events = [0] * (2 * len(checks))
-        self.last = self._read()
-
-    def _read(self) -> list[bool]:
-        return [check.update() == Status.SUCCESS for check in self.checks]
+        self.last = [read() for read in self.reads]
 
     def look(self) -> None:
-        now = self._read()
+        now = [read() for read in self.reads]
         if now != self.last:
             for index, (before, after) in enumerate(zip(self.last, now, strict=True)):
                 if after != before:
                     self.events[2 * index + after] += 1
             self.last = now
+
+
+def _reader(check: Behavior) -> Callable[[], bool]:
+    """How to ask a condition's behavior: its own check where it is a :class:`Condition`."""
+    if isinstance(check, Condition):
+        return check.check
+    return lambda: check.update() == Status.SUCCESS
 
 
 class _Watched:
@@ -96,6 +107,7 @@ class _Watched:
 class Played:
     """A tree on the common episodes: its mean fitness, the episodes it completed, its cell."""
 
+    tree: Tree
     fitness: float
     completed: int
     cell: tuple[int, ...]
@@ -121,46 +133,53 @@ def play_watched(task: SimulatorTask, faults: str, tree: Tree, seed: int, episod
         total += outcome.fitness
         completed += bool(outcome.completed)
         events = [a + b for a, b in zip(events, watcher.events, strict=True)]
-    return Played(total / episodes, completed, tuple(bucket(count) for count in events))
+    return Played(tree, total / episodes, completed, tuple(bucket(count) for count in events))
 
 
 @dataclass
 class Archive:
     """The fittest tree of each cell (ties: the shorter)."""
 
-    elites: dict[tuple[int, ...], tuple[Played, Tree]]
+    elites: dict[tuple[int, ...], Played]
 
-    def offer(self, tree: Tree, played: Played) -> bool:
+    def offer(self, played: Played) -> bool:
         held = self.elites.get(played.cell)
-        if held is not None:
-            best, kept = held
-            if (played.fitness, -tree_length(tree)) <= (best.fitness, -tree_length(kept)):
-                return False
-        self.elites[played.cell] = (played, tree)
+        if held is not None and (played.fitness, -tree_length(played.tree)) <= (held.fitness,
+                                                                                 -tree_length(held.tree)):
+            return False
+        self.elites[played.cell] = played
         return True
 
     def parent(self, cells: Sequence[tuple[int, ...]], rng: RandomStream) -> Tree:
-        """A cell drawn evenly half the time; else the richest of :data:`TOURNAMENT` drawn
-        (the most kinds of things done, then the most episodes completed, then the fittest)."""
+        """A cell drawn evenly half the time; else the first by :meth:`breeding_rank` of
+        :data:`TOURNAMENT` drawn."""
         if rng.random() < 0.5:
-            return self.elites[cells[rng.below(len(cells))]][1]
-        drawn = [cells[rng.below(len(cells))] for _ in range(TOURNAMENT)]
-        return self.elites[max(drawn, key=self._richness)][1]
+            return self.elites[cells[rng.below(len(cells))]].tree
+        drawn = [self.elites[cells[rng.below(len(cells))]] for _ in range(TOURNAMENT)]
+        return max(drawn, key=breeding_rank).tree
 
-    def _richness(self, cell: tuple[int, ...]) -> tuple[int, int, float]:
-        played = self.elites[cell][0]
-        return sum(1 for count in cell if count), played.completed, played.fitness
+    def fittest(self) -> Played:
+        """The fittest tree's record: what the main search would take first."""
+        return max(self.elites.values(), key=lambda played: played.fitness)
+
+    def fittest_completing_nothing(self) -> float:
+        """The best fitness of a tree that completes none of the episodes (such as doing nothing)."""
+        return max((played.fitness for played in self.elites.values() if not played.completed), default=-math.inf)
 
     def best(self, count: int) -> list[Tree]:
-        """The ``count`` best trees: those that complete most episodes, then the richest,
-        then the fittest."""
-        ranked = sorted(self.elites, key=lambda cell: (*(-value for value in self._richness_first(cell)),
-                                                       tree_length(self.elites[cell][1]), self.elites[cell][1]))
-        return [self.elites[cell][1] for cell in ranked[:count]]
+        """The ``count`` best trees: those that complete most episodes, then those that do
+        most kinds of things, then the fittest, then the shorter."""
 
-    def _richness_first(self, cell: tuple[int, ...]) -> tuple[int, int, float]:
-        richness, completed, fitness = self._richness(cell)
-        return completed, richness, fitness
+        def rank(played: Played) -> tuple[int, int, float, int, Tree]:
+            kinds, completed, fitness = breeding_rank(played)
+            return -completed, -kinds, -fitness, tree_length(played.tree), played.tree
+
+        return [played.tree for played in sorted(self.elites.values(), key=rank)[:count]]
+
+
+def breeding_rank(played: Played) -> tuple[int, int, float]:
+    """The most kinds of things done, then the most episodes completed, then the fittest."""
+    return sum(1 for count in played.cell if count), played.completed, played.fitness
 
 
 @dataclass(frozen=True)
@@ -171,7 +190,7 @@ class Stones:
     episodes: int
     cells: int
     completes: int
-    """Episodes of :data:`EPISODES` the best tree completes."""
+    """Episodes of :data:`EPISODES` the fittest tree completes."""
 
 
 def stepping_stones(
@@ -188,15 +207,17 @@ def stepping_stones(
     condition_probability: float = 0.3,
     tell: Callable[[str], None] = lambda text: None,
 ) -> Stones | None:
-    """The archive's best ``hand_on`` trees once one completes every common episode or
-    ``budget`` episodes are spent; None when a random tree of the first ones completes an
-    episode already (the main search then needs no stepping stones)."""
+    """The archive's best ``hand_on`` trees once its fittest completes :data:`STOP_COMPLETED`
+    of the common episodes or ``budget`` episodes are spent; None when a random tree of the
+    first ones completes an episode already (the main search then needs no stepping stones)."""
     rng = RandomStream(mix64(seed ^ EPISODE_SALT))
     episode_seed = mix64(seed ^ EPISODE_SALT) >> 1
     operators = Operators(pool_conditions, pool_actions, rng, control_probability=control_probability,
                           condition_probability=condition_probability)
+    check_seed = mix64(episode_seed ^ EPISODE_SALT) >> 1
     archive = Archive({})
     tried: set[Tree] = set()
+    checked: set[Tree] = set()
     spent = 0
 
     def consider(tree: Tree) -> Played:
@@ -204,7 +225,7 @@ def stepping_stones(
         tried.add(tree)
         played = play_watched(task, faults, tree, episode_seed)
         spent += EPISODES
-        archive.offer(tree, played)
+        archive.offer(played)
         return played
 
     first = {operators.random_tree(1 + rng.below(max(1, 3 * initial_length))) for _ in range(FIRST_TREES)}
@@ -226,13 +247,16 @@ def stepping_stones(
             for child in offspring:
                 if child not in tried:
                     consider(child)
-        top = max(played.completed for played, _ in archive.elites.values())
+        fittest = archive.fittest()
         tell(f"stepping stones: {len(archive.elites)} kinds of trees, {spent:,} episodes, "
-             f"best completes {top} of {EPISODES}")
-        if top >= STOP_COMPLETED:
-            break
-    top = max(played.completed for played, _ in archive.elites.values())
-    return Stones(archive.best(hand_on), spent, len(archive.elites), top)
+             f"the fittest completes {fittest.completed} of {EPISODES}")
+        if fittest.completed >= STOP_COMPLETED and fittest.tree not in checked:
+            checked.add(fittest.tree)
+            check = play_watched(task, faults, fittest.tree, check_seed, CHECK_EPISODES)
+            spent += CHECK_EPISODES
+            if check.fitness > archive.fittest_completing_nothing():
+                break
+    return Stones(archive.best(hand_on), spent, len(archive.elites), archive.fittest().completed)
 
 
 def _weighted(rng: RandomStream, items: Sequence[str], weights: Sequence[float]) -> str:

@@ -44,11 +44,11 @@ def with_stepping_stones(config: LearnConfig, quiet: bool) -> tuple[LearnConfig,
     progress.close()
     if found is None:
         return config, None
-    record = {"episodes": found.episodes, "kinds_of_trees": found.cells, "best_completes": found.completes,
+    record = {"episodes": found.episodes, "kinds_of_trees": found.cells, "fittest_completes": found.completes,
               "of_episodes": EPISODES, "trees": len(found.trees), "wall_s": round(time.monotonic() - started, 3)}
     if not quiet:
         print(f"random trees complete no episode; stepping stones: {found.cells} kinds of trees in "
-              f"{found.episodes:,} episodes; the best completes "
+              f"{found.episodes:,} episodes; the fittest completes "
               f"{found.completes} of {EPISODES}; {len(found.trees)} trees start the search", file=sys.stderr)
     texts = tuple(dict.fromkeys(tree_to_text(tree) for tree in found.trees))
     return with_overrides(config, initial_trees=texts), record
