@@ -33,14 +33,15 @@ def test_watching_counts_each_condition_turning_true_and_false_and_changes_nothi
     values, completed = make_task_scorer(task, "deterministic", 5)([tree] * EPISODES, range(EPISODES))
     assert played.completed == sum(completed) == EPISODES
     assert math.isclose(played.fitness, math.fsum(values) / EPISODES)
-    # each of 4 episodes: two parts fetched, drilled and stowed; one check that saw a part
-    # first and one that saw the bin empty; one shipping
+    # each episode: two parts fetched, drilled and stowed; one check that saw a part first
+    # and one that saw the bin empty; one shipping
     conditions = task.vocabulary.conditions
     events = dict(zip([(name, turn) for name in conditions for turn in ("false", "true")], played.cell, strict=True))
-    assert events[("part_in_fixture?", "true")] == events[("part_in_fixture?", "false")] == bucket(8)
-    assert events[("drilled?", "true")] == bucket(8)
-    assert events[("part_seen?", "true")] == events[("bin_seen_empty?", "true")] == bucket(4)
-    assert events[("shipped?", "true")] == bucket(4) and events[("shipped?", "false")] == 0
+    twice, once = bucket(2 * EPISODES), bucket(EPISODES)
+    assert events[("part_in_fixture?", "true")] == events[("part_in_fixture?", "false")] == twice
+    assert events[("drilled?", "true")] == twice
+    assert events[("part_seen?", "true")] == events[("bin_seen_empty?", "true")] == once
+    assert events[("shipped?", "true")] == once and events[("shipped?", "false")] == 0
 
 
 def test_a_cell_keeps_its_fittest_tree_and_the_shorter_of_equals() -> None:
@@ -81,7 +82,7 @@ def test_only_the_default_searches_for_stepping_stones_and_old_configurations_re
 
 
 def test_a_default_run_starts_from_stepping_stones_and_records_them(tmp_path: Path) -> None:
-    config = make_config({"task": "assembly-4", "seed": 2, **SHORT})
+    config = make_config({"task": "assembly-3", "seed": 2, **SHORT})
     result = learn(config, tmp_path / "run", quiet=True)
     meta = json.loads((tmp_path / "run" / "meta.json").read_text())
     stones = meta["stepping_stones"]
