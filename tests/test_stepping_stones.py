@@ -87,6 +87,7 @@ def test_a_default_run_starts_from_stepping_stones_and_records_them(tmp_path: Pa
     meta = json.loads((tmp_path / "run" / "meta.json").read_text())
     stones = meta["stepping_stones"]
     assert stones["fittest_completes"] >= STOP_COMPLETED and stones["episodes"] > 0
+    assert meta["wall_s"] >= stones["wall_s"] > 0  # the run's wall time counts its stepping stones
     recorded = load_config_file(tmp_path / "run" / "config.toml")
     assert len(recorded["initial_trees"]) == stones["trees"]
     final = json.loads((tmp_path / "run" / "final.json").read_text())

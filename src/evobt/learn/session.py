@@ -120,7 +120,10 @@ class LearningSession:
         checkpoint_generations: int = 100,
         checkpoint_seconds: float = 10.0,
         on_generation: Callable[[SearchState], None] | None = None,
+        spent_before_s: float = 0.0,
     ) -> None:
+        """``spent_before_s``: wall seconds the run took before this session (its stepping
+        stones), counted in its wall time and its time limit."""
         self.config = config
         self.folder = folder
         self.engine = engine
@@ -139,7 +142,7 @@ class LearningSession:
         self.tokens = [SEQUENCE, FALLBACK, UP, *vocabulary.conditions, *vocabulary.actions]
         self.genomes = checkpoint.GenomeFile(folder.checkpoints / checkpoint.GENOMES, self.tokens)
         self.points: list[CurvePoint] = []
-        self._wall_before = 0.0
+        self._wall_before = spent_before_s
         self._started = time.monotonic()
         self.log = checkpoint.AppendOnlyFile(folder.log)
         self.history = checkpoint.AppendOnlyFile(folder.history)
@@ -553,6 +556,7 @@ def learn(
         session = LearningSession(
             config, folder, engine=engine, quiet=quiet,
             checkpoint_generations=checkpoint_generations, checkpoint_seconds=checkpoint_seconds,
+            spent_before_s=float(stones["wall_s"]) if stones else 0.0,
         )
         try:
             session.start_workers()

@@ -21,6 +21,7 @@ from evobt.tasks.base import SimulatorTask
 
 
 def wants_stepping_stones(config: LearnConfig, task: object) -> bool:
+    """Whether the run asks for stepping stones and would otherwise start from random trees only."""
     return (bool(config.stepping_stones) and not config.initial_trees and isinstance(task, SimulatorTask)
             and getattr(task, "planning_model", None) is None)
 
