@@ -26,9 +26,9 @@ from dataclasses import dataclass
 
 from evobt.engine.episode import EpisodeLimits
 from evobt.errors import EvobtError
-from evobt.genome.tokens import Tree, Vocabulary, tree_length
+from evobt.genome.tokens import Vocabulary
 from evobt.rng import RandomStream
-from evobt.tasks.base import EpisodeOutcome, Pool
+from evobt.tasks.base import Pool
 from evobt.tasks.chores.base import ChoreTask
 
 OPERATIONS = ("drill", "deburr", "tap", "wash", "paint", "dry", "polish")
@@ -36,7 +36,6 @@ OPERATIONS = ("drill", "deburr", "tap", "wash", "paint", "dry", "polish")
 DONE_CONDITIONS = {"drill": "drilled?", "deburr": "deburred?", "tap": "tapped?", "wash": "washed?",
                    "paint": "painted?", "dry": "dried?", "polish": "polished?"}
 CHECK_S, FETCH_S, OPERATION_S, STOW_S, SHIP_S = 1, 2, 2, 2, 1
-DONE_REWARD, PART_REWARD = 100.0, 5.0
 MIN_STEPS, MAX_STEPS = 3, 2 + len(OPERATIONS)
 
 
@@ -119,6 +118,10 @@ class Cell:
     def done(self) -> bool:
         return self.shipped and not self.in_bin
 
+    @property
+    def finished_items(self) -> int:
+        return self.stowed
+
 
 class AssemblyTask(ChoreTask):
     """Every part machined and stowed, then the crate shipped, with no planning model."""
@@ -173,11 +176,6 @@ class AssemblyTask(ChoreTask):
 
     def reset(self, faults: CellFaults, stream: RandomStream) -> Cell:
         return Cell(faults, self.operations, stream)
-
-    def outcome(self, world: Cell, tree: Tree, ticks: int) -> EpisodeOutcome:
-        done = world.done()
-        fitness = DONE_REWARD * done + PART_REWARD * world.stowed - world.time - tree_length(tree)
-        return EpisodeOutcome(fitness, done, world.time, ticks)
 
 
 def __getattr__(name: str) -> AssemblyTask:

@@ -13,15 +13,19 @@ from typing import Any
 
 from evobt.engine.leaves import CheckedAction, Condition, InstantAction
 from evobt.engine.nodes import Behavior
-from evobt.tasks.base import SimulatorTask
+from evobt.genome.tokens import Tree, tree_length
+from evobt.tasks.base import EpisodeOutcome, SimulatorTask
 
 Check = Callable[[Any], bool]
+DONE_REWARD, ITEM_REWARD = 100.0, 5.0
+"""Every chore pays at the end: ``100 * (task done) + 5 * (items finished) - time - length``."""
 
 
 class ChoreTask(SimulatorTask):
     """A :class:`SimulatorTask` whose leaves come from three tables, keyed by token:
     ``conditions`` (a check of the world), ``glances`` (an instant action) and
-    ``actions`` (``(done, possible, perform)``)."""
+    ``actions`` (``(done, possible, perform)``). Its worlds tell ``done()``, their
+    ``finished_items`` and their ``time``, from which every chore's fitness is made."""
 
     conditions: Mapping[str, Check]
     glances: Mapping[str, Check]
@@ -39,3 +43,8 @@ class ChoreTask(SimulatorTask):
             return InstantAction(lambda: glance(world))
         done, possible, perform = self.actions[token]
         return CheckedAction(lambda: done(world), lambda: possible(world), lambda: perform(world))
+
+    def outcome(self, world: Any, tree: Tree, ticks: int) -> EpisodeOutcome:
+        done = world.done()
+        fitness = DONE_REWARD * done + ITEM_REWARD * world.finished_items - world.time - tree_length(tree)
+        return EpisodeOutcome(fitness, done, world.time, ticks)

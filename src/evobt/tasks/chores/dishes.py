@@ -22,14 +22,13 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 from evobt.engine.episode import EpisodeLimits
-from evobt.genome.tokens import Tree, Vocabulary, tree_length
+from evobt.genome.tokens import Vocabulary
 from evobt.rng import RandomStream
-from evobt.tasks.base import EpisodeOutcome, Pool
+from evobt.tasks.base import Pool
 from evobt.tasks.chores.base import ChoreTask
 
 DOCK, COUNTER, SINK, DISHWASHER = "dock", "counter", "sink", "dishwasher"
 LOOK_S, MOVE_S, GRASP_S, RINSE_S, LOAD_S, START_S = 1, 3, 1, 2, 1, 1
-DONE_REWARD, DISH_REWARD = 100.0, 5.0
 
 
 @dataclass(frozen=True)
@@ -117,6 +116,10 @@ class Kitchen:
     def done(self) -> bool:
         return self.running and not self.on_counter and self.hand is None
 
+    @property
+    def finished_items(self) -> int:
+        return self.loaded
+
 
 CONDITIONS: dict[str, Callable[[Kitchen], bool]] = {
     "dishwasher_running?": lambda k: k.running,
@@ -168,8 +171,3 @@ class DishesTask(ChoreTask):
 
     def reset(self, faults: DishFaults, stream: RandomStream) -> Kitchen:
         return Kitchen(faults, stream)
-
-    def outcome(self, world: Kitchen, tree: Tree, ticks: int) -> EpisodeOutcome:
-        done = world.done()
-        fitness = DONE_REWARD * done + DISH_REWARD * world.loaded - world.time - tree_length(tree)
-        return EpisodeOutcome(fitness, done, world.time, ticks)

@@ -23,14 +23,13 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 from evobt.engine.episode import EpisodeLimits
-from evobt.genome.tokens import Tree, Vocabulary, tree_length
+from evobt.genome.tokens import Vocabulary
 from evobt.rng import RandomStream
-from evobt.tasks.base import EpisodeOutcome, Pool
+from evobt.tasks.base import Pool
 from evobt.tasks.chores.base import ChoreTask
 
 DOCK, STOREROOM, SHELF, OFFICE = "dock", "storeroom", "shelf", "office"
 SCAN_S, MOVE_S, TAKE_S, OPEN_S, FILL_S, REPORT_S = 1, 3, 1, 1, 2, 1
-DONE_REWARD, GAP_REWARD = 100.0, 5.0
 
 
 @dataclass(frozen=True)
@@ -118,6 +117,14 @@ class Shop:
         return True
 
 
+    def done(self) -> bool:
+        return self.reported and not self.gaps
+
+    @property
+    def finished_items(self) -> int:
+        return self.filled
+
+
 CONDITIONS: dict[str, Callable[[Shop], bool]] = {
     "reported?": lambda s: s.reported,
     "gap_seen?": lambda s: s.seen is True,
@@ -166,8 +173,3 @@ class RestockTask(ChoreTask):
 
     def reset(self, faults: ShopFaults, stream: RandomStream) -> Shop:
         return Shop(faults, stream)
-
-    def outcome(self, world: Shop, tree: Tree, ticks: int) -> EpisodeOutcome:
-        done = world.reported and not world.gaps
-        fitness = DONE_REWARD * done + GAP_REWARD * world.filled - world.time - tree_length(tree)
-        return EpisodeOutcome(fitness, done, world.time, ticks)
