@@ -223,6 +223,9 @@ CACHE_CASES = {
     # whole entries of trees of the initial length: restarts that find no new random tree reuse old ones
     "racing-restarts": {**QUICK, "faults": "stoch3", "initial_length": 2, "restart_after": 10,
                         "select_episodes": 50, "confirm_episodes": 50},
+    # the reference tree of paired races, changed by the hall's leader, is saved and read back
+    "racing-paired": {**QUICK, "faults": "stoch3", "race_paired": True, "race_max": 40,
+                      "select_episodes": 50, "confirm_episodes": 50},
 }
 
 

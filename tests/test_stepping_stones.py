@@ -7,12 +7,27 @@ import json
 import math
 from pathlib import Path
 
+import pytest
+
+from evobt.errors import EvobtError
 from evobt.evaluate.scoring import make_task_scorer
 from evobt.genome import read_tree
 from evobt.gp.config import load_config_file, make_config
 from evobt.gp.presets import PRESETS
-from evobt.gp.stepping_stones import EPISODES, STOP_COMPLETED, Archive, Played, bucket, play_watched, stepping_stones
+from evobt.gp.stepping_stones import (
+    COUNT_BITS,
+    EPISODES,
+    STOP_COMPLETED,
+    WATCHED_ENGINE,
+    Archive,
+    Played,
+    bucket,
+    play_watched,
+    stepping_stones,
+    watched_scorer,
+)
 from evobt.learn import learn
+from evobt.learn.stones import STONES_MIN_GENERATIONS, stones_floor
 from evobt.tasks import load_task
 from evobt.tasks.chores import AssemblyTask
 from test_learn_completion import ButtonTask
@@ -90,6 +105,7 @@ def test_a_default_run_starts_from_stepping_stones_and_records_them(tmp_path: Pa
     assert meta["wall_s"] >= stones["wall_s"] > 0  # the run's wall time counts its stepping stones
     recorded = load_config_file(tmp_path / "run" / "config.toml")
     assert len(recorded["initial_trees"]) == stones["trees"]
+    assert recorded["race_paired"] is True and recorded["stop_min_generations"] == 0  # SHORT's, kept
     final = json.loads((tmp_path / "run" / "final.json").read_text())
     assert final["success_rate"] > 0.5 and "warnings" not in meta
     # the recorded configuration repeats the run without searching again
@@ -104,3 +120,35 @@ def test_a_task_with_a_planning_model_starts_from_its_plan_not_from_stepping_sto
     learn(config, tmp_path / "run", quiet=True)
     assert "stepping_stones" not in json.loads((tmp_path / "run" / "meta.json").read_text())
     assert load_task("courier").planning_model is not None
+
+
+def test_an_episodes_record_caps_each_count_at_eight_and_buckets_as_the_counts_would() -> None:
+    task = AssemblyTask(3)
+    tree = read_tree(task.solved_tree, task.vocabulary)
+    fitness, records = watched_scorer(task, "deterministic", 5)([tree, ("fetch_part",)], [0, 0])
+    assert records[0] & 1 and not records[1] & 1  # bit 0: completed
+    counts = [(records[0] >> (1 + COUNT_BITS * index)) & 15 for index in range(2 * len(task.vocabulary.conditions))]
+    assert max(counts) <= 8 and sum(counts) > 0
+    assert fitness[0] == make_task_scorer(task, "deterministic", 5)([tree], [0])[0][0]
+    # a tree that repeats a thing more than eight times in one episode buckets as "8 or more"
+    assert bucket(sum([8, 1])) == bucket(sum([50, 1])) == 4
+
+
+def test_watched_episodes_are_refused_for_a_task_that_plays_no_episodes_of_its_own() -> None:
+    with pytest.raises(EvobtError, match="cannot be watched"):
+        make_task_scorer(load_task("pickplace"), "deterministic", 1, WATCHED_ENGINE)
+
+
+def test_the_stepping_stones_are_the_same_on_two_workers_as_in_one_process(tmp_path: Path) -> None:
+    trees = []
+    for workers in (1, 2):
+        config = make_config({"task": "assembly-3", "seed": 4, **SHORT, "episode_budget": 2000, "workers": workers})
+        learn(config, tmp_path / str(workers), quiet=True)
+        trees.append(load_config_file(tmp_path / str(workers) / "config.toml")["initial_trees"])
+    assert trees[0] == trees[1] and len(trees[0]) > 1
+
+
+def test_a_run_from_stepping_stones_lowers_the_presets_floor_but_keeps_one_set_by_hand() -> None:
+    assert stones_floor(make_config({"task": "dishes"})) == STONES_MIN_GENERATIONS < PRESETS["default"][
+        "stop_min_generations"]
+    assert stones_floor(make_config({"task": "dishes", "stop_min_generations": 2000})) == 2000

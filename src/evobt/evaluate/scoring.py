@@ -9,17 +9,23 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from evobt.errors import EvobtError
 from evobt.evaluate.evaluators import Evaluator, get_evaluator
 from evobt.genome.tokens import Tree
 from evobt.gp.cache import BatchScorer
+from evobt.gp.stepping_stones import WATCHED_ENGINE, watched_scorer
 from evobt.rng import RandomStream
-from evobt.tasks.base import Task
+from evobt.tasks.base import SimulatorTask, Task
 from evobt.tasks.pickplace.settings import PickPlaceSettings
 from evobt.tasks.pickplace.task import PickPlaceTask
 
 
 def make_task_scorer(task: Task, faults: str, seed: int, engine: str | Evaluator = "auto") -> BatchScorer:
     """A batch scorer for ``task`` at fault level ``faults``: episode ``k`` draws from ``(seed, k)``."""
+    if engine == WATCHED_ENGINE:  # the stepping stones' episodes
+        if not isinstance(task, SimulatorTask):
+            raise EvobtError(f"task {type(task).__name__} plays no episodes of its own, so they cannot be watched")
+        return watched_scorer(task, faults, seed)
     if isinstance(task, PickPlaceTask):
         return make_scorer(task.settings(faults), seed, engine)
 

@@ -199,6 +199,22 @@ class FitnessCache:
     def fitness(self, genome: Tree) -> float:
         return self.sums[genome] / self.counts[genome]
 
+    def episode_values(self, genome: Tree, count: int) -> list[float]:
+        """The genome's fitness on each of episodes ``0 .. count - 1``, scored anew (the cache
+        keeps sums only); its entry is brought up to ``count`` episodes by them, in order."""
+        fitness, _completed = self.scorer([genome] * count, range(count))
+        values = [float(value) for value in fitness]
+        self.episodes += count
+        have = self.counts.get(genome, 0)
+        if have < count:
+            total, square = self.sums.get(genome, 0.0), self.squares.get(genome, 0.0)
+            for value in values[have:]:
+                total += value
+                square += value * value
+            self.counts[genome], self.sums[genome], self.squares[genome] = count, total, square
+        self.touched.add(genome)
+        return values
+
     def fitness_of(self, genomes: Iterable[Tree]) -> list[float]:
         """:meth:`fitness` of each genome, in order."""
         sums = self.sums

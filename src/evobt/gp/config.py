@@ -134,6 +134,9 @@ class LearnConfig:
     # a search for stepping stones (evobt.gp.stepping_stones) of at most this many episodes
     # gives generation 0 its trees (recorded in initial_trees); 0: none
     stepping_stones: int = 0
+    # the racing search reads a tree's mean through a reference tree on the same episodes
+    # (evobt.gp.racing.pairing); set for runs that start from stepping stones
+    race_paired: bool = False
     # the evobt version that wrote this configuration (empty: this version)
     version: str = ""
 
@@ -197,7 +200,7 @@ class LearnConfig:
         trees = values.pop("initial_trees")
         if trees:
             values["initial_trees"] = list(trees)
-        for name in ("start_from_plan", "plan_alternatives", "plan_repair"):
+        for name in ("start_from_plan", "plan_alternatives", "plan_repair", "race_paired"):
             if not values[name]:
                 del values[name]
         if not values["polish_edits"]:

@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from operator import call
 from typing import Any
 
 from evobt.engine.flat import flat_tree
@@ -35,6 +36,7 @@ from evobt.engine.leaves import Condition
 from evobt.engine.nodes import Behavior
 from evobt.engine.status import Status
 from evobt.genome.tokens import Tree, tree_length
+from evobt.gp.cache import BatchScorer
 from evobt.gp.paper.operators import ADD, CHANGE, DELETE, Operators
 from evobt.rng import RandomStream, mix64
 from evobt.tasks.base import SimulatorTask
@@ -54,6 +56,9 @@ TOURNAMENT = 4
 MUTATION_WEIGHTS = ((ADD, 0.5), (CHANGE, 0.3), (DELETE, 0.2))
 """Chains are grown: additions first."""
 EPISODE_SALT = 0x57E9_5707
+BARREN_BATCHES = 50
+"""Batches in a row that breed only trees tried before, after which the search ends (a
+vocabulary so small that its archive has bred all it can)."""
 
 
 def bucket(count: int) -> int:
@@ -67,10 +72,10 @@ class _Watcher:
     def __init__(self, checks: Sequence[Behavior]) -> None:
         self.reads = [_reader(check) for check in checks]
         self.events = [0] * (2 * len(checks))
-        self.last = [read() for read in self.reads]
+        self.last = list(map(call, self.reads))
 
     def look(self) -> None:
-        now = [read() for read in self.reads]
+        now = list(map(call, self.reads))
         if now != self.last:
             for index, (before, after) in enumerate(zip(self.last, now, strict=True)):
                 if after != before:
@@ -103,6 +108,54 @@ class _Watched:
         return status
 
 
+COUNT_BITS = 4
+"""Bits of one event count in an episode's record: counts are kept up to 8, which
+:func:`bucket` tells from more, so summing the capped counts of a tree's episodes buckets
+as summing the counts would."""
+
+
+def watched_episode(task: SimulatorTask, faults: str, tree: Tree, stream: RandomStream) -> tuple[float, int]:
+    """One episode of ``tree``, played as scoring plays it with the conditions watched: its
+    fitness, and a record (bit 0: completed; then each condition's rises and falls, capped
+    at 8, :data:`COUNT_BITS` bits each) small enough to come back from a worker."""
+    conditions = task.vocabulary.conditions
+    flat = flat_tree(tree)
+    if flat is None:
+        raise ValueError(f"not a well-formed tree: {' '.join(tree)}")
+    world = task.reset(task.fault_levels[faults], stream)
+    watcher = _Watcher([task.make_behavior(name, world) for name in conditions])
+    behaviors: list[Any] = []
+    for token in flat.leaves:
+        behavior = task.make_behavior(token, world)
+        behaviors.append(behavior if token in conditions else _Watched(behavior, watcher))
+    ticks = flat.play(behaviors, task.limits)
+    outcome = task.outcome(world, tree, ticks)
+    record = bool(outcome.completed)
+    for index, count in enumerate(watcher.events):
+        record |= min(count, 8) << (1 + COUNT_BITS * index)
+    return float(outcome.fitness), record
+
+
+def watched_scorer(task: SimulatorTask, faults: str, seed: int) -> BatchScorer:
+    """A batch scorer of watched episodes (episode ``k`` draws from ``(seed, k)``): the
+    fitness and the record of :func:`watched_episode` of each request. Workers make it by
+    the engine name :data:`WATCHED_ENGINE`."""
+
+    def score(trees: Sequence[Tree], episodes: Sequence[int]) -> tuple[list[float], list[int]]:
+        fitness: list[float] = []
+        records: list[int] = []
+        for tree, episode in zip(trees, episodes, strict=True):
+            value, record = watched_episode(task, faults, tree, RandomStream.for_episode(seed, episode))
+            fitness.append(value)
+            records.append(record)
+        return fitness, records
+
+    return score  # type: ignore[return-value]  # records stand where scorers give completed flags
+
+
+WATCHED_ENGINE = "watched"
+
+
 @dataclass(frozen=True)
 class Played:
     """A tree on the common episodes: its mean fitness, the episodes it completed, its cell."""
@@ -115,25 +168,22 @@ class Played:
 
 def play_watched(task: SimulatorTask, faults: str, tree: Tree, seed: int, episodes: int = EPISODES) -> Played:
     """``tree`` on the common episodes of ``seed``, played as scoring plays them, watched."""
-    conditions = task.vocabulary.conditions
-    flat = flat_tree(tree)
-    if flat is None:
-        raise ValueError(f"not a well-formed tree: {' '.join(tree)}")
-    events = [0] * (2 * len(conditions))
-    total, completed = 0.0, 0
-    for episode in range(episodes):
-        world = task.reset(task.fault_levels[faults], RandomStream.for_episode(seed, episode))
-        watcher = _Watcher([task.make_behavior(name, world) for name in conditions])
-        behaviors: list[Any] = []
-        for token in flat.leaves:
-            behavior = task.make_behavior(token, world)
-            behaviors.append(behavior if token in conditions else _Watched(behavior, watcher))
-        ticks = flat.play(behaviors, task.limits)
-        outcome = task.outcome(world, tree, ticks)
-        total += outcome.fitness
-        completed += bool(outcome.completed)
-        events = [a + b for a, b in zip(events, watcher.events, strict=True)]
-    return Played(tree, total / episodes, completed, tuple(bucket(count) for count in events))
+    return play_all(watched_scorer(task, faults, seed), [tree], len(task.vocabulary.conditions), episodes)[0]
+
+
+def play_all(score: BatchScorer, trees: Sequence[Tree], conditions: int, episodes: int = EPISODES) -> list[Played]:
+    """Every tree of ``trees`` on episodes ``0 .. episodes - 1`` of a watched scorer, in one batch."""
+    requests = [tree for tree in trees for _ in range(episodes)]
+    fitness, records = score(requests, list(range(episodes)) * len(trees))
+    played = []
+    mask = (1 << COUNT_BITS) - 1
+    for first, tree in zip(range(0, len(requests), episodes), trees, strict=True):
+        mine = [int(record) for record in records[first:first + episodes]]
+        counts = [sum((record >> (1 + COUNT_BITS * index)) & mask for record in mine)
+                  for index in range(2 * conditions)]
+        played.append(Played(tree, math.fsum(fitness[first:first + episodes]) / episodes,
+                             sum(record & 1 for record in mine), tuple(bucket(count) for count in counts)))
+    return played
 
 
 @dataclass
@@ -193,6 +243,12 @@ class Stones:
     """Episodes of :data:`EPISODES` the fittest tree completes."""
 
 
+def streams(seed: int) -> tuple[int, int]:
+    """The seeds of a run's common episodes and of its check episodes, apart from the run's own."""
+    common = mix64(seed ^ EPISODE_SALT) >> 1
+    return common, mix64(common ^ EPISODE_SALT) >> 1
+
+
 def stepping_stones(
     task: SimulatorTask,
     faults: str,
@@ -205,56 +261,69 @@ def stepping_stones(
     initial_length: int,
     control_probability: float = 0.5,
     condition_probability: float = 0.3,
+    scorer_for: Callable[[int], BatchScorer] | None = None,
     tell: Callable[[str], None] = lambda text: None,
 ) -> Stones | None:
     """The archive's best ``hand_on`` trees once its fittest completes :data:`STOP_COMPLETED`
     of the common episodes or ``budget`` episodes are spent; None when a random tree of the
-    first ones completes an episode already (the main search then needs no stepping stones)."""
+    first ones completes an episode already (the main search then needs no stepping stones).
+
+    Episodes are played in batches by ``scorer_for(seed)``, a :func:`watched_scorer` of the
+    episodes of ``seed`` (perhaps on a run's workers): the offspring of a batch are bred
+    from the archive as it stood before it, so what is found does not depend on who plays."""
     rng = RandomStream(mix64(seed ^ EPISODE_SALT))
-    episode_seed = mix64(seed ^ EPISODE_SALT) >> 1
+    common_seed, check_seed = streams(seed)
+    make_scorer = scorer_for or (lambda stream_seed: watched_scorer(task, faults, stream_seed))
+    common, check = make_scorer(common_seed), make_scorer(check_seed)
+    watched = len(task.vocabulary.conditions)
     operators = Operators(pool_conditions, pool_actions, rng, control_probability=control_probability,
                           condition_probability=condition_probability)
-    check_seed = mix64(episode_seed ^ EPISODE_SALT) >> 1
     archive = Archive({})
     tried: set[Tree] = set()
     checked: set[Tree] = set()
     spent = 0
 
-    def consider(tree: Tree) -> Played:
+    def consider(trees: list[Tree]) -> list[Played]:
         nonlocal spent
-        tried.add(tree)
-        played = play_watched(task, faults, tree, episode_seed)
-        spent += EPISODES
-        archive.offer(played)
+        played = play_all(common, trees, watched)
+        spent += EPISODES * len(trees)
+        for each in played:
+            archive.offer(each)
         return played
 
-    first = {operators.random_tree(1 + rng.below(max(1, 3 * initial_length))) for _ in range(FIRST_TREES)}
-    if any(consider(tree).completed for tree in sorted(first)):
+    first = sorted({operators.random_tree(1 + rng.below(max(1, 3 * initial_length))) for _ in range(FIRST_TREES)})
+    tried.update(first)
+    if any(played.completed for played in consider(first)):
         return None
     kinds = [kind for kind, _ in MUTATION_WEIGHTS]
     weights = [weight for _, weight in MUTATION_WEIGHTS]
-    while spent < budget:
+    barren = 0
+    while spent < budget and barren < BARREN_BATCHES:
         cells = sorted(archive.elites)
+        offspring: list[Tree] = []
         for _ in range(BATCH):
             parent = archive.parent(cells, rng)
             if rng.random() < CROSSOVER_SHARE:
                 other = archive.parent(cells, rng)
                 children = operators.crossover(parent, other)
-                offspring = list(children) if children else []
+                bred = list(children) if children else []
             else:
                 child = operators.mutate(parent, _weighted(rng, kinds, weights))
-                offspring = [child] if child else []
-            for child in offspring:
+                bred = [child] if child else []
+            for child in bred:
                 if child not in tried:
-                    consider(child)
+                    tried.add(child)
+                    offspring.append(child)
+        barren = 0 if offspring else barren + 1
+        consider(offspring)
         fittest = archive.fittest()
         tell(f"stepping stones: {len(archive.elites)} kinds of trees, {spent:,} episodes, "
              f"the fittest completes {fittest.completed} of {EPISODES}")
         if fittest.completed >= STOP_COMPLETED and fittest.tree not in checked:
             checked.add(fittest.tree)
-            check = play_watched(task, faults, fittest.tree, check_seed, CHECK_EPISODES)
+            checked_play = play_all(check, [fittest.tree], watched, CHECK_EPISODES)[0]
             spent += CHECK_EPISODES
-            if check.fitness > archive.fittest_completing_nothing():
+            if checked_play.fitness > archive.fittest_completing_nothing():
                 break
     return Stones(archive.best(hand_on), spent, len(archive.elites), archive.fittest().completed)
 

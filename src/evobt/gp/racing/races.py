@@ -6,7 +6,8 @@ it survives, up to ``race_max``; where nothing fails one episode says it all and
 no race. A tree is *settled* once it has run a quarter of its race: only settled trees
 count as an island's best or enter the hall of fame, so a newcomer's lucky start does
 not. The stopping rule's record (:mod:`evobt.gp.racing.stopping`) takes only trees that
-have run the whole race.
+have run the whole race. With ``race_paired``, means are read through a reference tree
+(:mod:`evobt.gp.racing.pairing`).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from evobt.gp.cache import FitnessCache
 from evobt.gp.config import LearnConfig
 from evobt.gp.paper.selection import elites
 from evobt.gp.racing.islands import Archipelago, Island
+from evobt.gp.racing.pairing import Baseline
 
 ISLAND_TOP = 3
 """How many of each island's best trees join the hall of fame's candidates."""
@@ -34,6 +36,25 @@ class Races:
         self.max_count = config.race_max if noisy else 1
         self.settled_count = max(self.start_count, self.max_count // 4)
         self.hall_size = config.select_candidates
+        self.paired = config.race_paired and noisy
+        self.baseline: Baseline | None = None
+
+    def means(self, trees: list[Tree], cache: FitnessCache) -> list[float]:
+        """Each tree's mean, read through the reference where races are paired."""
+        means = cache.fitness_of(trees)
+        baseline = self.baseline
+        if baseline is None:
+            return means
+        counts = cache.counts
+        return [mean - baseline.offset(counts[tree]) for tree, mean in zip(trees, means, strict=True)]
+
+    def follow_leader(self, world: Archipelago, cache: FitnessCache) -> None:
+        """Where races are paired, make the hall's leader the reference (played on the whole race)."""
+        if not self.paired or not world.hall:
+            return
+        leader = world.hall[0]
+        if self.baseline is None or self.baseline.tree != leader:
+            self.baseline = Baseline(leader, cache.episode_values(leader, self.max_count))
 
     def run_on(self, world: Archipelago, cache: FitnessCache) -> None:
         """Every member of every island earns its next ``race_step`` episodes (scored in one
@@ -52,11 +73,12 @@ class Races:
         look certain), so the pooled one is used: a newcomer must beat a settled tree by
         more than its luck could explain, and every tree gains as its race goes on.
         """
-        means = cache.fitness_of(trees)
+        raw = cache.fitness_of(trees)
         if not self.step_count:
-            return means
+            return raw
+        means = self.means(trees, cache)
         variances = []
-        for tree, mean in zip(trees, means, strict=True):
+        for tree, mean in zip(trees, raw, strict=True):
             count = cache.counts[tree]
             if count >= 2:
                 variances.append(max(0.0, (cache.squares[tree] - count * mean * mean) / (count - 1)))
@@ -65,10 +87,8 @@ class Races:
 
     def settled_best(self, island: Island, cache: FitnessCache) -> float:
         """The best mean among settled members, ``-inf`` if none."""
-        return max(
-            (cache.fitness(tree) for tree in island.trees if cache.counts[tree] >= self.settled_count),
-            default=-math.inf,
-        )
+        settled = [tree for tree in island.trees if cache.counts[tree] >= self.settled_count]
+        return max(self.means(settled, cache), default=-math.inf)
 
     def update_hall(self, world: Archipelago, cache: FitnessCache) -> None:
         """Keep the best distinct settled trees seen so far (by their current mean)."""
@@ -78,7 +98,7 @@ class Races:
                 tree = island.trees[index]
                 if cache.counts[tree] >= self.settled_count and tree not in entrants:
                     entrants.append(tree)
-        ranked = elites(cache.fitness_of(entrants), self.hall_size)
+        ranked = elites(self.means(entrants, cache), self.hall_size)
         world.hall = [entrants[index] for index in ranked]
 
     def offer_record(self, world: Archipelago, cache: FitnessCache, generation: int) -> None:

@@ -10,6 +10,9 @@ Why each part:
   long record by more than its luck explains; lucky trees fall back as their episodes
   grow, while the trees that stay on top have long, reliable records. The ``n``-th episode of every tree
   is the same episode (common random numbers), so trees are compared on the same luck.
+  With ``race_paired``, a tree's first episodes are also judged against the hall leader's
+  on the same ones (:mod:`evobt.gp.racing.pairing`): a newcomer's few episodes may all be
+  easy ones.
 - *Islands.* ``islands`` populations evolve apart (the paper's offspring rules and
   selection on each); every ``migrate_every`` generations each island sends its best
   tree to the next one. Separate populations keep different partial solutions alive.
@@ -48,6 +51,7 @@ from evobt.gp.paper.variation import make_operators, make_tournament, make_varia
 from evobt.gp.racing.final_choice import FinalChoice
 from evobt.gp.racing.islands import Archipelago, Island, gains, migrate, select_survivors
 from evobt.gp.racing.newcomers import make_newcomers
+from evobt.gp.racing.pairing import Baseline
 from evobt.gp.racing.races import Races
 from evobt.gp.racing.stopping import Record
 from evobt.gp.search import Clock, Conclusion, GenerationRecord, SearchState, reached_end, stop_reason
@@ -99,6 +103,7 @@ class RacingSearch:
             island.best = self.races.settled_best(island, cache)
         state = SearchState(0, rng, cache, [], islands[0].trees[0], 0.0, Archipelago(islands, [], 0))
         self._update_hall(state)
+        self.races.follow_leader(state.extra, cache)
         self._update_stopping_record(state)
         self._record(state, clock())
         return state
@@ -143,6 +148,7 @@ class RacingSearch:
                 self._restart(island, rng, cache, generation)
                 world.restarts += 1
         self._update_hall(state)
+        races.follow_leader(world, cache)
         self._update_stopping_record(state)
         self._record(state, clock())
 
@@ -248,6 +254,8 @@ class RacingSearch:
         }
         if self.config.stop_patience:
             saved["record"] = world.record.to_dict()
+        if self.races.baseline is not None:
+            saved["baseline"] = self.races.baseline.to_dict()
         return saved
 
     def live_trees(self, state: SearchState) -> list[Tree]:
@@ -268,6 +276,7 @@ class RacingSearch:
             int(data["restarts"]),
             Record.from_dict(data.get("record")),
         )
+        self.races.baseline = Baseline.from_dict(data.get("baseline"))
         state = SearchState(generation, rng, cache, [], world.islands[0].trees[0], 0.0, world)
         self._record(state, 0.0)
         state.records.clear()

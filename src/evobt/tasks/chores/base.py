@@ -9,6 +9,7 @@ result, which a fault may make a failure.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from functools import partial
 from typing import Any
 
 from evobt.engine.leaves import CheckedAction, Condition, InstantAction
@@ -35,14 +36,13 @@ class ChoreTask(SimulatorTask):
         return self.fault_levels[faults].noise_free
 
     def make_behavior(self, token: str, world: Any) -> Behavior:
+        # partial, not lambda: a leaf's call is then one Python frame (the table's check), not two
         if token in self.conditions:
-            check = self.conditions[token]
-            return Condition(lambda: check(world))
+            return Condition(partial(self.conditions[token], world))
         if token in self.glances:
-            glance = self.glances[token]
-            return InstantAction(lambda: glance(world))
+            return InstantAction(partial(self.glances[token], world))
         done, possible, perform = self.actions[token]
-        return CheckedAction(lambda: done(world), lambda: possible(world), lambda: perform(world))
+        return CheckedAction(partial(done, world), partial(possible, world), partial(perform, world))
 
     def outcome(self, world: Any, tree: Tree, ticks: int) -> EpisodeOutcome:
         done = world.done()

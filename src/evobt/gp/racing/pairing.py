@@ -1,0 +1,54 @@
+"""Paired races: a tree's first episodes judged against a reference tree's on the same ones.
+
+Every tree meets the same episodes in the same order (common random numbers), but a
+newcomer has met only the first few and a member of an island the first hundred. Where
+episodes differ much in what they give (one item to fetch, or three), the first few may
+be easy ones: every newcomer's mean is then high by the same amount, newcomers push out
+the trees with long records, and no tree lives long enough to finish its race. (On the
+``restock`` chore, seed 1, the first five episodes give the hand-written tree 52.8 where
+400 give 47.7; no island member reached 200 episodes in 200 generations.)
+
+The correction is the reference tree's: a tree that has met the first ``n`` episodes is
+judged by its mean less the reference's mean on those ``n``, plus the reference's mean
+on the whole race. The reference is the hall of fame's leader, played on the whole race
+whenever the leader changes. A tree that met as many episodes as the race has is judged
+by its own mean.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from evobt.genome.tokens import Tree
+
+
+@dataclass
+class Baseline:
+    """The reference tree and its fitness on each episode of the race, in order."""
+
+    tree: Tree
+    values: list[float]
+    _offsets: list[float] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        whole = math.fsum(self.values) / len(self.values)
+        running, offsets = 0.0, [0.0]
+        for count, value in enumerate(self.values, start=1):
+            running += value
+            offsets.append(running / count - whole)
+        self._offsets = offsets
+
+    def offset(self, count: int) -> float:
+        """How much easier the first ``count`` episodes were than the whole race, for the reference."""
+        return self._offsets[min(count, len(self.values))]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"tree": list(self.tree), "values": self.values}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any] | None) -> Baseline | None:
+        if not data:
+            return None
+        return cls(tuple(data["tree"]), [float(value) for value in data["values"]])
