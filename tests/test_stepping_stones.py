@@ -105,7 +105,7 @@ def test_a_default_run_starts_from_stepping_stones_and_records_them(tmp_path: Pa
     assert meta["wall_s"] >= stones["wall_s"] > 0  # the run's wall time counts its stepping stones
     recorded = load_config_file(tmp_path / "run" / "config.toml")
     assert len(recorded["initial_trees"]) == stones["trees"]
-    assert recorded["race_paired"] is True and recorded["stop_min_generations"] == 0  # SHORT's, kept
+    assert recorded["race_paired"] is True and "stop_min_generations" not in recorded  # SHORT's 0, kept
     final = json.loads((tmp_path / "run" / "final.json").read_text())
     assert final["success_rate"] > 0.5 and "warnings" not in meta
     # the recorded configuration repeats the run without searching again
