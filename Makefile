@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test lint bench clean gl-deps gl-check
+.PHONY: install demo test lint bench clean gl-deps gl-check browser-check browser-deps
 
 install: $(STAMP)
 
@@ -14,6 +14,7 @@ $(STAMP): pyproject.toml setup.py src/evobt/fast/_pickplace.c src/evobt/fast/_va
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[all]'
 	@$(MAKE) --no-print-directory gl-check
+	@$(MAKE) --no-print-directory browser-check
 	touch $(STAMP)
 
 # Learn a tree for the paper's baseline (scenario 1, stoch3); a second call reports the finished run.
@@ -44,3 +45,13 @@ gl-check:
 
 gl-deps:
 	apt-get update && apt-get install -y --no-install-recommends libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1
+
+# A headless browser for the tests of `evobt view`: Debian's Chromium, driven by Playwright.
+# browser-check installs it when it is missing and this is a Debian machine run as root.
+browser-check:
+	@if command -v chromium >/dev/null; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then $(MAKE) --no-print-directory browser-deps; \
+	else echo "note: no Chromium; 'make browser-deps' as root installs it for the browser tests of evobt view"; fi
+
+browser-deps:
+	apt-get install -y --no-install-recommends chromium || (apt-get update && apt-get install -y --no-install-recommends chromium)

@@ -32,6 +32,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("evobt",),
     ("learn",),
     ("experiments",),
+    ("view",),
     ("bench",),
     ("cli", "__main__"),
 )

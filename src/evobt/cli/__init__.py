@@ -29,6 +29,8 @@ COMMANDS = {
     "import": "read a BehaviorTree.CPP XML tree",
     "show": "print a tree as an indented tree",
     "transfer": "run a tree in the MuJoCo simulator and compare with the state machine",
+    "view": "see runs, trees and episodes in a browser",
+    "report": "write the pages of runs and experiments as one HTML file",
 }
 """Sub-command -> its one-line help, in the order ``evobt --help`` lists them."""
 

@@ -39,15 +39,19 @@ from evobt.genome.tokens import Tree, tree_length
 from evobt.gp.cache import BatchScorer
 from evobt.gp.paper.operators import ADD, CHANGE, DELETE, Operators
 from evobt.rng import RandomStream, mix64
+from evobt.stats import mean_and_margin
 from evobt.tasks.base import SimulatorTask
 
 EPISODES = 8
 """Common episodes each tree is played on."""
 STOP_COMPLETED = 4
 """The search stops once its fittest tree completes this many of its episodes and, on
-:data:`CHECK_EPISODES` others, is fitter than every tree that completes nothing: the main
-search, which goes by fitness, then starts from a tree that completes the task."""
-CHECK_EPISODES = 64
+:data:`CHECK_EPISODES` others, is fitter than every tree that completes nothing (by more
+than its 95 % margin): the main search, which goes by fitness, then starts from a tree
+that completes the task and that its races keep. (With 64 check episodes and no margin,
+``dishes`` seed 2 handed on a tree of -5.4 over 200 episodes, which the races dropped for
+a one-leaf tree of -1.)"""
+CHECK_EPISODES = 200
 BATCH = 64
 """Offspring bred between two looks at the stopping rule."""
 FIRST_TREES = 256
@@ -321,9 +325,10 @@ def stepping_stones(
              f"the fittest completes {fittest.completed} of {EPISODES}")
         if fittest.completed >= STOP_COMPLETED and fittest.tree not in checked:
             checked.add(fittest.tree)
-            checked_play = play_all(check, [fittest.tree], watched, CHECK_EPISODES)[0]
+            values, _records = check([fittest.tree] * CHECK_EPISODES, range(CHECK_EPISODES))
             spent += CHECK_EPISODES
-            if checked_play.fitness > archive.fittest_completing_nothing():
+            mean, margin = mean_and_margin(values)
+            if mean - margin > archive.fittest_completing_nothing():
                 break
     return Stones(archive.best(hand_on), spent, len(archive.elites), archive.fittest().completed)
 
