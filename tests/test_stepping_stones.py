@@ -140,12 +140,15 @@ def test_watched_episodes_are_refused_for_a_task_that_plays_no_episodes_of_its_o
 
 
 def test_the_stepping_stones_are_the_same_on_two_workers_as_in_one_process(tmp_path: Path) -> None:
-    trees = []
+    trees, sent = [], []
     for workers in (1, 2):
         config = make_config({"task": "assembly-3", "seed": 4, **SHORT, "episode_budget": 2000, "workers": workers})
         learn(config, tmp_path / str(workers), quiet=True)
         trees.append(load_config_file(tmp_path / str(workers) / "config.toml")["initial_trees"])
+        sent.append(json.loads((tmp_path / str(workers) / "meta.json").read_text())["stepping_stones"][
+            "batches_on_workers"])
     assert trees[0] == trees[1] and len(trees[0]) > 1
+    assert sent[0] == 0 < sent[1]
 
 
 def test_a_run_from_stepping_stones_lowers_the_presets_floor_but_keeps_one_set_by_hand() -> None:

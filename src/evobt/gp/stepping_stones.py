@@ -13,8 +13,8 @@ after each action's tick; what it did is how often each condition turned true (b
 0, 1, 2-3, 4-7, 8 or more times). Trees that did the same share a *cell* of an archive,
 which keeps the fittest of them. Parents are drawn from the cells evenly, so a tree that
 grasped a dish, the first of its kind, breeds as much as the best tree so far, and its
-offspring go on to rinse it. The search stops once its fittest tree completes half of
-its episodes (or its budget is spent): from there the task's own fitness, which pays for
+offspring go on to rinse it. The search stops once its fittest tree completes three
+quarters of its episodes (or its budget is spent): from there the task's own fitness, which pays for
 completing, shows the way; a tree that completes only now and then, but is less fit than
 one that does nothing, would be lost at once. It hands the archive's best trees to the main search as its first
 generation (:func:`stepping_stones`).
@@ -44,13 +44,14 @@ from evobt.tasks.base import SimulatorTask
 
 EPISODES = 8
 """Common episodes each tree is played on."""
-STOP_COMPLETED = 4
+STOP_COMPLETED = 6
 """The search stops once its fittest tree completes this many of its episodes and, on
 :data:`CHECK_EPISODES` others, is fitter than every tree that completes nothing (by more
 than its 95 % margin): the main search, which goes by fitness, then starts from a tree
 that completes the task and that its races keep. (With 64 check episodes and no margin,
 ``dishes`` seed 2 handed on a tree of -5.4 over 200 episodes, which the races dropped for
-a one-leaf tree of -1.)"""
+a one-leaf tree of -1; stopping at 4 of 8, it handed on a tree completing 23 % of fresh
+episodes, which the races never mended, where at 6 of 8, a batch later, one of 93 %.)"""
 CHECK_EPISODES = 200
 BATCH = 64
 """Offspring bred between two looks at the stopping rule."""

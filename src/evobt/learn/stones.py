@@ -51,14 +51,18 @@ def with_stepping_stones(config: LearnConfig, quiet: bool) -> tuple[LearnConfig,
     progress = Progress(1, enabled=not quiet)
     started = time.monotonic()
     run_scorer = make_run_scorer(config, task, engine=WATCHED_ENGINE)
+    sent: list[WorkerScorer] = []
 
     def scorer_for(seed: int) -> BatchScorer:
         local = make_task_scorer(task, config.faults, seed, WATCHED_ENGINE)
         if isinstance(run_scorer, WorkerScorer):
-            return run_scorer.for_stream((config.faults, seed), local)
+            sent.append(run_scorer.for_stream((config.faults, seed), local))
+            return sent[-1]
         return local
 
     try:
+        if isinstance(run_scorer, WorkerScorer):  # its batches are small: started now, or they would all stay here
+            run_scorer.workers.start()
         found = stepping_stones(
             task, config.faults, vocabulary.conditions, vocabulary.actions, seed=config.seed,
             budget=config.stepping_stones, hand_on=config.population, initial_length=config.initial_length,
@@ -72,7 +76,8 @@ def with_stepping_stones(config: LearnConfig, quiet: bool) -> tuple[LearnConfig,
     if found is None:
         return config, None
     record = {"episodes": found.episodes, "kinds_of_trees": found.cells, "fittest_completes": found.completes,
-              "of_episodes": EPISODES, "trees": len(found.trees), "wall_s": round(time.monotonic() - started, 3)}
+              "of_episodes": EPISODES, "trees": len(found.trees), "wall_s": round(time.monotonic() - started, 3),
+              "batches_on_workers": sum(scorer.sent_batches for scorer in sent)}
     if not quiet:
         print(f"random trees complete no episode; stepping stones: {found.cells} kinds of trees in "
               f"{found.episodes:,} episodes; the fittest completes "
