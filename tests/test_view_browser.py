@@ -81,11 +81,17 @@ def page(browser: Any) -> Iterator[Page]:
 def test_the_run_table_lists_every_run_and_sorts_and_filters(server: str, page: Page) -> None:
     tab = page.open(server)
     paths = tab.eval_on_selector_all("#runs tbody tr", "rows => rows.map(row => row.dataset.path)")
-    assert sorted(paths) == ["chores/dishes-1", "odd/broken", "odd/hostile", "paper/stoch3-1", "paper/stoch3-2"]
+    experiment = [f"experiments/faults/{level}/run-{run}" for level in ("deterministic", "stoch1", "stoch2", "stoch3",
+                                                                         "stoch4") for run in (1, 2)]
+    assert sorted(paths) == sorted(["chores/dishes-1", "odd/broken", "odd/hostile", "paper/stoch3-1",
+                                    "paper/stoch3-2", *experiment])
     assert "cannot read this run" in tab.inner_text("tr[data-path='odd/broken']")
+    assert tab.eval_on_selector_all("main a[href^='#/experiment']", "links => links.length") == 1
+    tab.fill("#run-filter", "paper/")
     tab.click("th[data-key=seed]")
     tab.click("th[data-key=seed]")
-    assert tab.eval_on_selector("#runs tbody tr", "row => row.dataset.path") == "paper/stoch3-2"
+    assert tab.eval_on_selector_all("#runs tbody tr", "rows => rows.map(row => row.dataset.path)") == [
+        "paper/stoch3-2", "paper/stoch3-1"]
     tab.fill("#run-filter", "dishes")
     assert tab.eval_on_selector_all("#runs tbody tr", "rows => rows.length") == 1
     assert page.errors == []
@@ -232,4 +238,16 @@ def test_the_report_file_works_offline(root: Path, page: Page, tmp_path: Path) -
     tab.wait_for_selector("body[data-ready=yes] #curve .uplot")
     assert int(tab.evaluate("document.querySelector('#curve').dataset.points")) == log_rows(root / "paper" / "stoch3-1")
     assert HOSTILE_TREE not in report.read_text().split("window.EVOBT_DATA", 1)[1].split("</script>", 1)[0]
+    assert page.errors == []
+
+
+def test_an_experiment_page_has_its_report_its_curves_and_a_link_to_every_run(server: str, page: Page) -> None:
+    tab = page.open(server + "#/experiment?path=experiments/faults")
+    assert tab.evaluate("window.evobtPlots[0].series.length") == 1 + 5  # episodes, then a curve per level
+    claims = tab.eval_on_selector_all("#report table.claims tr", "rows => rows.length")
+    assert claims == 1 + 5
+    links = tab.eval_on_selector_all("table.condition-runs a", "links => links.map(link => link.hash)")
+    assert len(links) == 10 and all(link.startswith("#/run?path=experiments%2Ffaults%2F") for link in links)
+    tab.click("table.condition-runs a >> nth=0")
+    tab.wait_for_selector("body[data-ready=yes] #curve .uplot")
     assert page.errors == []

@@ -53,8 +53,8 @@ def get(url: str) -> tuple[int, bytes]:
 def test_the_runs_are_listed_with_what_they_found_and_a_broken_one_with_a_notice(server: str, root: Path) -> None:
     status, body = get(server + "api/runs")
     data = json.loads(body)
-    rows = {row["path"]: row for row in data["runs"]}
-    assert status == 200
+    rows = {row["path"]: row for row in data["runs"] if not row["path"].startswith("experiments/")}
+    assert status == 200 and data["experiments"] == ["experiments/faults"]
     assert set(rows) == {"paper/stoch3-1", "paper/stoch3-2", "chores/dishes-1", "odd/hostile", "odd/broken"}
     final = json.loads((root / "paper" / "stoch3-1" / "final.json").read_text())
     assert rows["paper/stoch3-1"]["success"] == final["success_rate"] and rows["paper/stoch3-1"]["status"] == "finished"

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 from evobt.gp.config import make_config
@@ -16,7 +18,8 @@ HOSTILE_TREE = "<script>window.pwned = 1</script>"
 
 def make_runs(root: Path) -> dict[str, Path]:
     """Two finished runs of the paper's task, one of the dishes chore, a copy whose
-    history holds a script, and one whose meta.json and final.json are garbage."""
+    history holds a script, one whose meta.json and final.json are garbage, and a small
+    experiment (five levels, two runs each)."""
     runs = {
         "stoch3-1": root / "paper" / "stoch3-1",
         "stoch3-2": root / "paper" / "stoch3-2",
@@ -39,6 +42,10 @@ def make_runs(root: Path) -> dict[str, Path]:
     with (broken / "log.csv").open("a") as handle:
         handle.write("31,12")  # a line still being written
     runs["broken"] = broken
+    subprocess.run([sys.executable, "-m", "evobt", "experiment", "faults", "--runs", "2", "--generations", "10",
+                    "--final-episodes", "20", "--jobs", "1", "--out", str(root / "experiments" / "faults")],
+                   check=True, capture_output=True, timeout=300)
+    runs["experiment"] = root / "experiments" / "faults"
     return runs
 
 

@@ -138,15 +138,14 @@ def experiment_page(root: Path, relative: str) -> dict[str, Any]:
     folder = root / relative
     notices: list[str] = []
     described = _optional(folder / "experiment.json", notices) or {}
-    report = ""
-    if (folder / "report.md").exists():
-        report = read_text(folder / "report.md")
+    report = "\n\n".join(read_text(folder / name) for name in ("report.md", "summary.md") if (folder / name).exists())
     conditions: dict[str, list[dict[str, Any]]] = {}
     for run in find_folders(folder).runs:
         if run == ".":
             continue
         condition = run.split("/")[0] if "/" in run else "."
-        conditions.setdefault(condition, []).append(summarize_run(folder, run) | {"path": f"{relative}/{run}"})
+        path = run if relative == "." else f"{relative}/{run}"
+        conditions.setdefault(condition, []).append(summarize_run(folder, run) | {"path": path})
     curves = {condition: _mean_curve([root / row["path"] for row in rows]) for condition, rows in conditions.items()}
     figures = sorted(path.relative_to(folder).as_posix() for path in folder.rglob("*.png")
                      if "run-" not in path.as_posix() and path.stat().st_size < MAX_FILE_BYTES)

@@ -631,10 +631,10 @@ async function experimentView(params) {
   main.append(el("section", {}, el("h2", { text: "Best fitness against episodes, mean of each condition's runs" }), curveBox));
   const curves = Object.entries(page.curves).map(([condition, curve]) => ({ label: condition, x: curve.episodes, y: curve.best_fitness }));
   if (curves.length) plotCurves(curveBox, curves, {});
-  if (page.report) main.append(el("section", { id: "report" }, el("h2", { text: "report.md" }), markdown(page.report)));
+  if (page.report) main.append(el("section", { id: "report" }, el("h2", { text: "Report" }), markdown(page.report)));
   for (const [condition, rows] of Object.entries(page.conditions)) {
     main.append(el("section", {}, el("h2", { text: condition }),
-      el("table", {}, rows.map((row) => el("tr", {}, el("td", {}, runLink(row.path)), el("td", { text: row.status || "" }),
+      el("table", { class: "condition-runs" }, rows.map((row) => el("tr", {}, el("td", {}, runLink(row.path)), el("td", { text: row.status || "" }),
         el("td", { class: "num", text: success(row) }), el("td", { class: "num", text: number(row.fitness, 3) }),
         el("td", { class: "num", text: seconds(row.wall_s) }), row.notice ? el("td", { class: "notice", text: row.notice }) : null)))));
   }
