@@ -385,6 +385,14 @@ async function runView(params) {
       el("span", { id: "run-success", text: s.success !== undefined ? `success ${success(s)}` : "no final result yet" }),
       ` · fitness ${number(s.fitness, 3)} · ${number(next.live && rows ? curve.episodes[curve.episodes.length - 1] : s.episodes)} episodes` +
       ` · generation ${rows ? curve.generation[curve.generation.length - 1] : ""} · ${seconds(s.wall_s)}`);
+    if (next.live) {
+      const budget = next.config && next.config.episode_budget;
+      const spent = rows ? curve.episodes[curve.episodes.length - 1] : 0;
+      summary.append(el("div", { id: "run-progress", class: "muted", text: rows
+        ? `evolving: generation ${curve.generation[curve.generation.length - 1]} of at most ${number(next.config.generations)}` +
+          (budget ? `, ${number(spent)} of at most ${number(budget)} episodes (${(100 * spent / budget).toFixed(1)} %)` : "")
+        : "starting: stepping stones or generation 0 (the curve starts with generation 0)" }));
+    }
     notices.replaceChildren(...(next.notices || []).map((text) => el("div", { class: "notice", text })),
       ...(s.notice ? [el("div", { class: "notice", text: s.notice })] : []));
     redrawCurve();
