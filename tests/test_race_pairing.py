@@ -73,3 +73,34 @@ def test_paired_an_equal_newcomer_is_judged_equal_and_the_leader_has_run_the_who
 def test_races_are_paired_only_where_actions_can_fail() -> None:
     assert not Races(make_config({"faults": "deterministic", "race_paired": True})).paired
     assert "race_paired" not in make_config({"preset": "racing"}).to_dict()
+
+
+def test_a_correction_only_lowers_a_mean_so_hard_first_episodes_lift_no_one() -> None:
+    def hard_start(trees: Sequence[tuple[str, ...]], episodes: Sequence[int]) -> tuple[list[float], list[bool]]:
+        values = [float(len(tree)) - (10.0 if episode < EASY and len(tree) > 1 else 0.0)
+                  for tree, episode in zip(trees, episodes, strict=True)]
+        return values, [True] * len(trees)
+
+    races = Races(make_config({"faults": "stoch3", "race_paired": True, "race_max": 40}))
+    cache = FitnessCache(hard_start, reevaluate=False)
+    member, idle = ("x", "y", "z"), ("i",)  # the idle tree meets every episode alike
+    cache.request_up_to([member], 40)
+    cache.request_up_to([idle], EASY)
+    cache.resolve()
+    races.follow_leader(Archipelago([Island([member, idle], [], 0.0, 0)], [member], 0), cache)
+    assert races.baseline is not None and races.baseline.offset(EASY) < 0
+    assert races.means([idle], cache) == cache.fitness_of([idle])
+
+
+def test_before_any_tree_settles_the_reference_is_generation_0s_best() -> None:
+    races = Races(make_config({"faults": "stoch3", "race_paired": True, "race_max": 40}))
+    cache = FitnessCache(score, reevaluate=False)
+    best, other = ("a", "b", "c", "d"), ("e",)
+    cache.request_up_to([best, other], EASY)
+    cache.resolve()
+    world = Archipelago([Island([other, best], [], 0.0, 0)], [], 0)  # no hall yet
+    races.follow_leader(world, cache)
+    assert races.baseline is not None and races.baseline.tree == best and cache.counts[best] == 40
+    spent = cache.episodes
+    races.follow_leader(world, cache)  # kept until a hall leader takes over: no episodes spent again
+    assert cache.episodes == spent

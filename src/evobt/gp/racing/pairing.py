@@ -10,9 +10,18 @@ the trees with long records, and no tree lives long enough to finish its race. (
 
 The correction is the reference tree's: a tree that has met the first ``n`` episodes is
 judged by its mean less the reference's mean on those ``n``, plus the reference's mean
-on the whole race. The reference is the hall of fame's leader, played on the whole race
-whenever the leader changes. A tree that met as many episodes as the race has is judged
-by its own mean.
+on the whole race, where that lowers it; it never raises a mean. The reference is the
+hall of fame's leader, played on the whole race whenever the leader changes, and before
+the hall holds a tree, generation 0's best (on ``dishes`` seed 6 no tree settled in 220
+generations: each new one's five easy episodes beat every member's harder later ones). A
+tree that met as many episodes as the race has is judged by its own mean.
+
+Only lowered, because the correction fits trees that meet the episodes as the reference
+does, and a tree that does nothing meets every episode alike: where the reference found
+its first episodes hard, raising every newcomer's mean raised the do-nothing trees above
+the trees that work (``dishes`` seed 6: the hall, then the islands, filled with one-leaf
+trees of -1 while a tree of 39.4 was racing). Lowered only, a newcomer still has to beat
+a tree with a long record by more than its luck explains, as in every race.
 """
 
 from __future__ import annotations

@@ -40,19 +40,28 @@ class Races:
         self.baseline: Baseline | None = None
 
     def means(self, trees: list[Tree], cache: FitnessCache) -> list[float]:
-        """Each tree's mean, read through the reference where races are paired."""
+        """Each tree's mean, read through the reference where races are paired: lowered by
+        how much easier the reference found its first episodes, never raised."""
         means = cache.fitness_of(trees)
         baseline = self.baseline
         if baseline is None:
             return means
         counts = cache.counts
-        return [mean - baseline.offset(counts[tree]) for tree, mean in zip(trees, means, strict=True)]
+        return [mean - max(0.0, baseline.offset(counts[tree])) for tree, mean in zip(trees, means, strict=True)]
 
     def follow_leader(self, world: Archipelago, cache: FitnessCache) -> None:
-        """Where races are paired, make the hall's leader the reference (played on the whole race)."""
-        if not self.paired or not world.hall:
+        """Where races are paired, make the hall's leader the reference (played on the whole
+        race); before any tree has settled, the best member of generation 0 (so that a search
+        whose newcomers always win, and in which no tree settles, is paired too)."""
+        if not self.paired:
             return
-        leader = world.hall[0]
+        if world.hall:
+            leader = world.hall[0]
+        elif self.baseline is None:
+            members = [tree for island in world.islands for tree in island.trees]
+            leader = members[max(range(len(members)), key=cache.fitness_of(members).__getitem__)]
+        else:
+            return
         if self.baseline is None or self.baseline.tree != leader:
             self.baseline = Baseline(leader, cache.episode_values(leader, self.max_count))
 
