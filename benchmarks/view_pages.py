@@ -26,7 +26,22 @@ from evobt.view.server import ViewServer
 
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync"]
-LONG_TREE = "f( task_done? s( localise up move_pick0 down pick f( have_block? localise ) up move_place down place ) )"
+MIN_TICKS = 60
+
+
+def long_episode() -> tuple[str, int]:
+    """The expert's scenario 3 tree and the first stoch4 episode of seed 0 of 60 ticks or more."""
+    from evobt.evaluate.trace import trace_episode
+    from evobt.experiments.definitions import THREE_CUBES
+    from evobt.genome import read_tree
+    from evobt.tasks.pickplace.task import PickPlaceTask
+
+    task = PickPlaceTask(3, 0.0)
+    tree = read_tree(THREE_CUBES, task.vocabulary)
+    for episode in range(5000):
+        if len(trace_episode(tree, task, "stoch4", 0, episode).plays[0].ticks) >= MIN_TICKS:
+            return " ".join(tree), episode
+    raise SystemExit("no episode of 60 ticks")
 
 
 def opened(page, url: str, ready: str) -> float:  # type: ignore[no-untyped-def]
@@ -61,7 +76,9 @@ def main() -> None:
         run_page = [opened(page, url + f"#/run?path=demo&{index}", "#curve .uplot") for index in range(args.repeat)]
         print(f"run table of {args.runs + 1} runs: median {statistics.median(listing):.3f} s")
         print(f"run page (curve, tree, success): median {statistics.median(run_page):.3f} s")
-        episode = urlencode({"tree": LONG_TREE, "task": "pickplace", "faults": "stoch3", "seed": 0, "episode": 2})
+        tree, number = long_episode()
+        episode = urlencode({"tree": tree, "task": "pickplace", "scenario": 3, "faults": "stoch4", "seed": 0,
+                             "episode": number})
         opened(page, url + "#/episode?" + episode, "#tick-slider")
         last = int(page.get_attribute("#tick-slider", "max"))
         page.select_option("#tick-speed", "50")

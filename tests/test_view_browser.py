@@ -171,6 +171,7 @@ def test_the_slider_at_tick_k_shows_what_evobt_trace_prints_at_tick_k_and_plays_
     tab.wait_for_selector("#tick-slider")
     last = int(tab.get_attribute("#tick-slider", "max"))
     assert last + 1 == len(expected)
+    assert "null" not in tab.inner_text("main") and "undefined" not in tab.inner_text("main")
     for k in (0, 3, last // 2, last):
         move_slider(tab, k)
         shown = [tuple(item.split()) for item in tab.eval_on_selector_all("#tick-leaves li", INNER_TEXTS)]

@@ -26,6 +26,11 @@ function el(tag, attrs, ...children) {
   return node;
 }
 
+// The children that are there: DOM's append and replaceChildren would show a null as "null".
+function present(...children) {
+  return children.filter((child) => child !== null && child !== undefined && child !== false);
+}
+
 function svg(tag, attrs) {
   const node = document.createElementNS("http://www.w3.org/2000/svg", tag);
   for (const [name, value] of Object.entries(attrs || {})) node.setAttribute(name, String(value));
@@ -61,6 +66,13 @@ async function postBytes(url, bytes) {
 function number(value, digits) {
   if (value === null || value === undefined || Number.isNaN(value)) return "";
   return typeof value === "number" ? value.toLocaleString("en-US", { maximumFractionDigits: digits }) : String(value);
+}
+
+function compact(value) {
+  const size = Math.abs(value);
+  if (size >= 1e6) return `${+(value / 1e6).toFixed(2)}M`;
+  if (size >= 1e4) return `${+(value / 1e3).toFixed(1)}k`;
+  return number(value);
 }
 
 function seconds(value) {
@@ -141,7 +153,11 @@ function drawTree(box, nodes, options) {
       for (const kid of shown) { left[kid] = start; start += span[kid] + GAP; }
     });
     const total = nodes.length ? span[0] : 0;
-    const picture = svg("svg", { class: "tree", width: total + 20, height: (maxDepth + 1) * ROW_H + 10,
+    const fullWidth = total + 20, fullHeight = (maxDepth + 1) * ROW_H + 10;
+    // A wide tree is drawn smaller to fit the box, down to 55 %; beyond that the box scrolls.
+    const scale = Math.min(1, Math.max(0.55, (box.clientWidth || fullWidth) / fullWidth));
+    const picture = svg("svg", { class: "tree", width: fullWidth * scale, height: fullHeight * scale,
+                                 viewBox: `0 0 ${fullWidth} ${fullHeight}`,
                                  "data-nodes": nodes.filter((_, index) => !hidden[index]).length });
     const y = (index) => 10 + depth[index] * ROW_H + NODE_H / 2;
     const x = (index) => 10 + centre[index];
@@ -185,7 +201,7 @@ function drawTree(box, nodes, options) {
     });
     const scrolled = box.firstChild !== null;
     box.replaceChildren(picture);
-    if (!scrolled && nodes.length) box.scrollLeft = Math.max(0, x(0) - box.clientWidth / 2);
+    if (!scrolled && nodes.length) box.scrollLeft = Math.max(0, x(0) * scale - box.clientWidth / 2);
   }
 
   function countBelow(index) {
@@ -248,7 +264,7 @@ function plotCurves(box, curves, options) {
   const plot = new uPlot({
     width: Math.max(360, box.clientWidth || 600), height: options.height || 300,
     scales: { x: { time: false } },
-    axes: [{ label: "episodes" }, { label: options.yLabel || "fitness" }],
+    axes: [{ label: "episodes", values: (u, ticks) => ticks.map(compact) }, { label: options.yLabel || "fitness" }],
     series: [
       { label: "episodes", value: (u, value, series, index) => {
           if (value === null || value === undefined) return "—";
@@ -496,7 +512,7 @@ async function episodeView(params) {
   const seed = el("input", { type: "number", id: "episode-seed", min: 0, value: params.get("seed") || "0" });
   const episode = el("input", { type: "number", id: "episode-number", min: 0, value: params.get("episode") || "0" });
   const button = el("button", { id: "episode-play", text: "play the episode" });
-  section.append(run ? el("p", {}, "The best tree of ", runLink(run), " (or paste another).") : null, treeInput,
+  section.append(...present(run ? el("p", {}, "The best tree of ", runLink(run), " (or paste another).") : null), treeInput,
     el("p", {}, el("label", {}, "task ", task), el("label", {}, "scenario ", scenario), el("label", {}, "level ", faults),
       el("label", {}, "seed ", seed), el("label", {}, "episode ", episode), button));
   const out = el("div");
@@ -535,14 +551,14 @@ function showTrace(out, trace) {
     const steps = stepper(ticks.length, (step) => {
       const tick = ticks[step];
       view.setStatuses(tickStatuses(view.nodes, view.kids, tick.leaves));
-      info.replaceChildren(
+      info.replaceChildren(...present(
         el("p", {}, `tick ${tick.number}: root `, el("span", { class: "status-" + tick.root, id: "tick-root", text: tick.root }),
           tick.clock !== null && tick.clock !== undefined ? `, time ${number(tick.clock, 2)} s` : ""),
         el("ul", { id: "tick-leaves" }, tick.leaves.map(([position, status]) =>
           el("li", { "data-leaf": position }, `${leafNames.get(position)} `, el("span", { class: "status-" + status, text: status })))),
         tick.changes.length ? el("p", {}, el("strong", { text: trace.world_note || "changes" })) : null,
         el("ul", { id: "tick-changes" }, tick.changes.map(([name, before, after]) => el("li", { text: `${name}: ${before} → ${after}` }))),
-        tick.events.length ? el("ul", {}, tick.events.map((text) => el("li", { class: "muted", text }))) : null);
+        tick.events.length ? el("ul", {}, tick.events.map((text) => el("li", { class: "muted", text }))) : null));
     }, (step) => `tick ${ticks[step] ? ticks[step].number : 0} of ${ticks.length}`);
     section.append(steps.element, el("div", { class: "grid" }, treeBox, info),
       el("p", { class: "muted", text: `ended: ${play.ending}${play.cut ? " (ticks shown cut)" : ""}; goal ${play.goal ? "holds" : "does not hold"}` }));
