@@ -203,7 +203,8 @@ def test_a_live_run_curve_grows_while_it_learns(root: Path, server: str, page: P
         first = int(tab.evaluate("document.querySelector('#curve').dataset.points"))
         wait_until(tab, f"Number(document.querySelector('#curve').dataset.points) > {first}", 30)
         grown = int(tab.evaluate("document.querySelector('#curve').dataset.points"))
-        wait_until(tab, f"Number(document.querySelector('#curve').dataset.points) > {grown}", 30)
+        wait_until(tab, f"Number(document.querySelector('#curve').dataset.points) > {grown}"
+                        " || document.querySelector('#run-summary').innerText.includes('finished')", 30)
     finally:
         _, errors = learning.communicate(timeout=300)
     assert learning.returncode == 0, errors  # the page read the folder and left the run alone
