@@ -36,7 +36,6 @@ STATIC_FILES = {
     "vendor/uPlot.min.css": "text/css; charset=utf-8",
 }
 MAX_UPLOAD_BYTES = 20_000_000
-LOOPBACK = ("127.0.0.1", "localhost", "::1")
 
 
 def json_bytes(data: Any) -> bytes:

@@ -42,7 +42,10 @@ class Races:
     def means(self, trees: list[Tree], cache: FitnessCache) -> list[float]:
         """Each tree's mean, read through the reference where races are paired: lowered by
         how much easier the reference found its first episodes, never raised."""
-        means = cache.fitness_of(trees)
+        return self._read_through(trees, cache.fitness_of(trees), cache)
+
+    def _read_through(self, trees: list[Tree], means: list[float], cache: FitnessCache) -> list[float]:
+        """``means`` of ``trees``, corrected by the reference (as they are where there is none)."""
         baseline = self.baseline
         if baseline is None:
             return means
@@ -59,7 +62,7 @@ class Races:
             leader = world.hall[0]
         elif self.baseline is None:
             members = [tree for island in world.islands for tree in island.trees]
-            leader = members[max(range(len(members)), key=cache.fitness_of(members).__getitem__)]
+            leader = members[elites(cache.fitness_of(members), 1)[0]]
         else:
             return
         if self.baseline is None or self.baseline.tree != leader:
@@ -85,7 +88,7 @@ class Races:
         raw = cache.fitness_of(trees)
         if not self.step_count:
             return raw
-        means = self.means(trees, cache)
+        means = self._read_through(trees, raw, cache)
         variances = []
         for tree, mean in zip(trees, raw, strict=True):
             count = cache.counts[tree]
