@@ -118,8 +118,9 @@ def is_live(folder: Path, meta: dict[str, Any]) -> bool:
     return meta.get("status") == "running" and (folder / LOCK_NAME).exists()
 
 
-def summarize_run(root: Path, relative: str) -> dict[str, Any]:
-    """One row of the run table: what the run is, how it stands and what it found."""
+def summarize_run(root: Path, relative: str, log: list[dict[str, float]] | None = None) -> dict[str, Any]:
+    """One row of the run table: what the run is, how it stands and what it found (``log``:
+    its ``log.csv`` where the caller has read it already)."""
     folder = root / relative
     row: dict[str, Any] = {"path": relative, "notice": ""}
     try:
@@ -138,7 +139,7 @@ def summarize_run(root: Path, relative: str) -> dict[str, Any]:
     if config.get("task") == "pickplace" and "scenario" in config:
         row["task"] = f"pickplace {config['scenario']}"
     if row["episodes"] is None:
-        log = read_log(folder)
+        log = read_log(folder) if log is None else log
         row["episodes"] = int(log[-1]["episodes"]) if log else None
         row["wall_s"] = log[-1]["wall_s"] if log else None
     if isinstance(final, dict):

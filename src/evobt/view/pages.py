@@ -8,6 +8,7 @@ page draws any depth without recursion and colours a traced leaf by its position
 from __future__ import annotations
 
 import xml.etree.ElementTree as ElementTree
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -77,24 +78,16 @@ def text_tokens(text: str) -> list[str]:
 def run_page(root: Path, relative: str, since: int = 0) -> dict[str, Any]:
     """Everything the page of one run shows; ``since`` rows of its curve the page already has."""
     folder = root / relative
-    page: dict[str, Any] = {"summary": summarize_run(root, relative), "notices": []}
-    notices: list[str] = page["notices"]
+    notices: list[str] = []
+    log = _noted(lambda: read_log(folder), "log.csv", notices, [])
+    page: dict[str, Any] = {"summary": summarize_run(root, relative, log), "notices": notices}
     meta = _optional(folder / "meta.json", notices) or {}
     page["live"] = is_live(folder, meta)
     page["meta"] = meta
-    try:
-        log = read_log(folder)
-    except (OSError, EvobtError) as exc:
-        log = []
-        notices.append(f"log.csv: {exc}")
     page["rows"] = len(log)
     page["curve"] = {name: [row.get(name) for row in log[since:]] for name in CURVE_COLUMNS}
     page["since"] = since
-    try:
-        history = read_history(folder)
-    except (OSError, EvobtError) as exc:
-        history = []
-        notices.append(f"history.tsv: {exc}")
+    history = _noted(lambda: read_history(folder), "history.tsv", notices, [])
     page["history"] = history
     final = _optional(folder / "final.json", notices)
     page["final"] = final
@@ -118,14 +111,18 @@ def run_page(root: Path, relative: str, since: int = 0) -> dict[str, Any]:
     return page
 
 
-def _optional(path: Path, notices: list[str]) -> Any:
-    if not path.exists():
-        return None
+def _noted(read: Callable[[], Any], name: str, notices: list[str], default: Any) -> Any:
+    """What ``read`` gives, or ``default`` and a notice naming the file ``name`` and why."""
     try:
-        return read_json(path)
+        return read()
     except (OSError, EvobtError) as exc:
-        notices.append(f"{path.name}: {exc}")
-        return None
+        notices.append(f"{name}: {exc}")
+        return default
+
+
+def _optional(path: Path, notices: list[str]) -> Any:
+    """A JSON file of the folder, None where it is missing or unreadable (with a notice)."""
+    return _noted(lambda: read_json(path), path.name, notices, None) if path.exists() else None
 
 
 def runs_page(root: Path) -> dict[str, Any]:
