@@ -3,10 +3,20 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+# robosuite runs in an interpreter of its own (it needs MuJoCo 3.x, evobt's simulator 4.0.1):
+# evobt starts it behind a process boundary (src/evobt/sims/robosuite/link.py).
+RS_VENV := .venv-robosuite
+RS_STAMP := $(RS_VENV)/.installed
 
 .PHONY: install demo test lint bench clean gl-deps gl-check browser-check browser-deps
 
-install: $(STAMP)
+install: $(STAMP) $(RS_STAMP)
+
+$(RS_STAMP): requirements/robosuite.txt
+	$(PYTHON) -m venv $(RS_VENV)
+	$(RS_VENV)/bin/python -m pip install --quiet --upgrade pip
+	$(RS_VENV)/bin/python -m pip install --quiet -r requirements/robosuite.txt
+	touch $(RS_STAMP)
 
 $(STAMP): pyproject.toml setup.py src/evobt/fast/_pickplace.c src/evobt/fast/_variation.c src/evobt/engine/_tick.c \
 		src/evobt/sims/mujoco/_raycast.c
@@ -34,7 +44,7 @@ bench: install
 	$(BIN)/evobt bench
 
 clean:
-	rm -rf $(VENV) build src/*.egg-info
+	rm -rf $(VENV) $(RS_VENV) build src/*.egg-info
 
 # Headless OpenGL for `evobt transfer --render`: MuJoCo renders through EGL (Mesa).
 # gl-check installs the libraries when they are missing and this is a Debian machine run as root.

@@ -1,4 +1,5 @@
-"""``evobt transfer``: the same tree in MuJoCo physics and in the state machine, side by side."""
+"""``evobt transfer``: the same tree in physics (evobt's MuJoCo, or robosuite's Tiago with
+``--sim robosuite``) and in the state machine, side by side."""
 
 from __future__ import annotations
 
@@ -13,13 +14,14 @@ from evobt.genome import read_tree
 from evobt.tasks.pickplace.behaviors import VOCABULARY
 
 MAX_TRANSFER_EPISODES = 10_000
+SIM_NAMES = {"mujoco": "MuJoCo", "robosuite": "robosuite"}
 
 
 def register(commands: argparse._SubParsersAction) -> None:
     from evobt.tasks.pickplace.faults import FAULT_LEVELS
 
     parser = commands.add_parser(
-        "transfer", help="run a tree in the MuJoCo simulator and compare with the state machine", description=__doc__
+        "transfer", help="run a tree in a physics simulator and compare with the state machine", description=__doc__
     )
     parser.add_argument("tree", help="a tree, in text or JSON form, or a run folder (its best tree)")
     parser.add_argument("--scenario", type=int, choices=(1, 2, 3), default=1, help="task scenario (default 1)")
@@ -32,6 +34,8 @@ def register(commands: argparse._SubParsersAction) -> None:
         default=20,
         help="episodes per simulator (default 20)",
     )
+    parser.add_argument("--sim", choices=("mujoco", "robosuite"), default="mujoco",
+                        help="physics: evobt's MuJoCo simulator (default) or robosuite's Tiago")
     add_seed_option(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--render", type=Path, metavar="FILE.png", help="save a filmstrip of episode 0's key frames")
@@ -48,10 +52,10 @@ def _time(summary: dict) -> str:
 
 
 def _print_table(report: dict, args: argparse.Namespace, tree: str) -> None:
-    physics, machine = report["mujoco"], report["state_machine"]
+    physics, machine = report[args.sim], report["state_machine"]
     print(f"tree: {tree}")
     print(f"scenario {args.scenario}, faults {args.faults}, {report['episodes']} episodes, seed {args.seed}")
-    print(f"{'':28}{'MuJoCo':>24}{'state machine':>24}")
+    print(f"{'':28}{SIM_NAMES[args.sim]:>24}{'state machine':>24}")
     print(f"{'success rate [95 % CI]':28}{_rate(physics):>24}{_rate(machine):>24}")
     print(f"{'mean task time (s)':28}{_time(physics):>24}{_time(machine):>24}")
     actions = sorted(set(physics["failures"]) | set(machine["failures"]))
@@ -64,13 +68,15 @@ def run(args: argparse.Namespace) -> int:
     tree = read_tree(tree_text(args.tree), VOCABULARY)
     if args.render is not None and not args.render.parent.resolve().is_dir():
         raise EvobtError(f"cannot write {args.render}: no such directory")
-    from evobt.sims.mujoco.lib import load_mujoco
+    if args.sim == "mujoco":
+        from evobt.sims.mujoco.lib import load_mujoco
 
-    load_mujoco()
+        load_mujoco()
     from evobt.sims.mujoco.transfer import transfer
 
     report = transfer(
-        tree, scenario=args.scenario, faults=args.faults, episodes=args.episodes, seed=args.seed, render=args.render
+        tree, scenario=args.scenario, faults=args.faults, episodes=args.episodes, seed=args.seed, render=args.render,
+        sim=args.sim,
     ).as_dict()
     if args.json:
         print(json.dumps(report))

@@ -1,5 +1,5 @@
 """Finding a task by name: ``pickplace``, ``bricks``, ``bricks-clutter``, ``microwave``, ``courier``, the chores
-(``dishes``, ``restock``, ``assembly``, ``assembly-3`` to ``assembly-9``), ``mujoco``, or
+(``dishes``, ``restock``, ``assembly``, ``assembly-3`` to ``assembly-9``), ``mujoco``, ``robosuite``, or
 ``package.module:NAME`` of a user.
 
 ``NAME`` may be a Task object, a Task class, or a function returning a Task; it is
@@ -29,6 +29,7 @@ BUILT_IN = {
     "assembly": "evobt.tasks.chores.assembly:AssemblyTask",
     **{f"assembly-{steps}": f"evobt.tasks.chores.assembly:ASSEMBLY_{steps}" for steps in range(3, 10)},
     "mujoco": "evobt.sims.mujoco.task:MujocoTask",
+    "robosuite": "evobt.sims.robosuite.task:RobosuiteTask",
 }
 """By module path, so that a task of a higher layer (MuJoCo, under ``sims``) is named here without an import."""
 

@@ -11,6 +11,7 @@ comes from the physics.
 from __future__ import annotations
 
 from collections.abc import Callable
+from types import ModuleType
 
 from evobt.engine.leaves import Condition
 from evobt.engine.nodes import Behavior
@@ -118,9 +119,9 @@ def _head(w: MujocoWorld) -> float:
     return w.robot.joint("head_tilt")
 
 
-def _pick(w: MujocoWorld) -> Controller:
+def _pick(w: MujocoWorld, skills: ModuleType) -> Controller:
     """A pick attempt; afterwards, as in the state machine, the table the robot stands at is visited."""
-    result = yield from c.pick(w, w.faults.pick())
+    result = yield from skills.pick(w, w.faults.pick())
     x, y, _ = w.robot.pose()
     for index, pose in enumerate(layout.PICK_TABLES):
         px, py = layout.POSES[pose]
@@ -129,48 +130,54 @@ def _pick(w: MujocoWorld) -> Controller:
     return result
 
 
-def _move(w: MujocoWorld, token: str) -> ControlledAction:
+def _move(w: MujocoWorld, token: str, skills: ModuleType) -> ControlledAction:
     pose, safe = MOVE_ACTIONS[token]
     target = layout.POSES[pose]
     yaw = pose_yaw(pose)
 
     def make() -> Controller:
-        return c.navigate(w, target, yaw, w.faults.move(w.held_cube() is not None, safe))
+        return skills.navigate(w, target, yaw, w.faults.move(w.held_cube() is not None, safe))
 
-    return ControlledAction(w, token, lambda: not c.near_pose(w, target, yaw), make, FLAG_MOVING)
+    return ControlledAction(w, token, lambda: not skills.near_pose(w, target, yaw), make, FLAG_MOVING)
 
 
-def make_behavior(token: str, w: MujocoWorld) -> Behavior:
-    """A fresh behavior for one leaf token, bound to the episode's world ``w``."""
+def make_behavior(token: str, w: MujocoWorld, skills: ModuleType = c) -> Behavior:
+    """A fresh behavior for one leaf token, bound to the episode's world ``w``.
+
+    ``skills`` is the simulator's module of controllers (``localise``, ``head_to``,
+    ``arm_to``, ``pick``, ``place``, ``navigate``, ``near_pose``): MuJoCo's by default,
+    robosuite's (:mod:`evobt.sims.robosuite.skills`) for the same leaves on its Tiago."""
     if not VOCABULARY.knows(token):
         raise KeyError(token)
     if token.endswith("?"):
         return Condition(_condition(token, w))
     if token == "localise":
-        return ControlledAction(w, token, lambda: not w.filter.converged, lambda: c.localise(w, w.faults.localise()))
+        return ControlledAction(
+            w, token, lambda: not w.filter.converged, lambda: skills.localise(w, w.faults.localise())
+        )
     if token == "up":
         return ControlledAction(
             w,
             token,
             lambda: not w.manipulating and abs(_head(w) - HEAD_UP_RAD) > HEAD_TOLERANCE,
-            lambda: c.head_to(w, HEAD_UP_RAD),
+            lambda: skills.head_to(w, HEAD_UP_RAD),
         )
     if token == "down":
         return ControlledAction(
             w,
             token,
             lambda: not w.moving and abs(_head(w) - HEAD_DOWN_RAD) > HEAD_TOLERANCE,
-            lambda: c.head_to(w, HEAD_DOWN_RAD),
+            lambda: skills.head_to(w, HEAD_DOWN_RAD),
         )
     if token in ARM_ACTIONS:
         name, pose = ARM_POSES[ARM_ACTIONS[token]]
         return ControlledAction(
-            w, token, lambda: w.arm_mode != name, lambda: c.arm_to(w, pose, name), FLAG_MANIPULATING
+            w, token, lambda: w.arm_mode != name, lambda: skills.arm_to(w, pose, name), FLAG_MANIPULATING
         )
     if token == "pick":
-        return ControlledAction(w, token, lambda: w.held_cube() is None, lambda: _pick(w), FLAG_MANIPULATING)
+        return ControlledAction(w, token, lambda: w.held_cube() is None, lambda: _pick(w, skills), FLAG_MANIPULATING)
     if token == "place":
         return ControlledAction(
-            w, token, lambda: w.held_cube() is not None, lambda: c.place(w, w.faults.place()), FLAG_MANIPULATING
+            w, token, lambda: w.held_cube() is not None, lambda: skills.place(w, w.faults.place()), FLAG_MANIPULATING
         )
-    return _move(w, token)
+    return _move(w, token, skills)

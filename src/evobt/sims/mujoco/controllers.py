@@ -70,8 +70,7 @@ def near_pose(world: MujocoWorld, target: tuple[float, float], yaw: float) -> bo
 
 
 def tucked(world: MujocoWorld, pose: ArmPose = TUCKED) -> bool:
-    arm = world.robot.arm()
-    return abs(arm.lift - pose.lift) < 0.03 and abs(arm.reach - pose.reach) < 0.03
+    return world.robot.arm().near(pose)
 
 
 def head_to(world: MujocoWorld, tilt: float) -> Controller:
@@ -148,7 +147,7 @@ def localise(world: MujocoWorld, glare: bool) -> Controller:
 
 def _ready_to_move(world: MujocoWorld) -> bool:
     head_up = world.robot.joint("head_tilt") < 0.2
-    return head_up and (tucked(world) or world.held_cube() is not None)
+    return head_up and (world.arm_tucked() or world.held_cube() is not None)
 
 
 def navigate(world: MujocoWorld, target: tuple[float, float], yaw: float, faults: MoveFaults) -> Controller:

@@ -179,6 +179,15 @@ class ParticleFilter:
         self.particles[:, 2] = wrap(yaw + noisy_turn)
         self.turned += turn
 
+    def predict_side(self, left: float) -> None:
+        """Odometry step of a base that moves sideways (a holonomic one): ``left`` metres
+        across the heading, with the forward step's noise."""
+        n = len(self.particles)
+        noisy_left = left + self.rng.normal(0.0, 0.02 * abs(left) + 1e-4, n)
+        yaw = self.particles[:, 2]
+        self.particles[:, 0] -= noisy_left * np.sin(yaw)
+        self.particles[:, 1] += noisy_left * np.cos(yaw)
+
     def correct(self, ranges: np.ndarray, sigma: float = SIGMA_TRACK_M) -> None:
         """Weigh particles by how well the scan fits, then resample with a little jitter."""
         expected = self.map.expected(self.particles, SCAN_ANGLES)

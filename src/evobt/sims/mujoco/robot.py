@@ -32,6 +32,9 @@ class ArmPose:
     lift: float
     reach: float
 
+    def near(self, other: ArmPose, tolerance: float = 0.03) -> bool:
+        return abs(self.lift - other.lift) < tolerance and abs(self.reach - other.reach) < tolerance
+
 
 TUCKED = ArmPose(0.70, 0.0)
 STRETCHED = ArmPose(0.70, 0.55)

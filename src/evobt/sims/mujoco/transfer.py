@@ -1,4 +1,5 @@
-"""The same tree in MuJoCo and in the state machine, measured side by side."""
+"""The same tree in a physics simulator (evobt's MuJoCo, or robosuite's Tiago) and in the
+state machine, measured side by side."""
 
 from __future__ import annotations
 
@@ -84,34 +85,23 @@ def _state_machine_details(
 @dataclass(frozen=True)
 class TransferReport:
     episodes: int
-    mujoco: SideResult
+    physics: SideResult
     state_machine: SideResult
+    sim: str = "mujoco"
 
     def as_dict(self) -> dict[str, object]:
         return {
-            "mujoco": self.mujoco.summary(),
+            self.sim: self.physics.summary(),
             "state_machine": self.state_machine.summary(),
             "episodes": self.episodes,
         }
 
 
-def transfer(
-    tree: Sequence[str],
-    *,
-    scenario: int = 1,
-    faults: str = "deterministic",
-    episodes: int = 20,
-    seed: int = 0,
-    render: Path | None = None,
-) -> TransferReport:
-    """Run ``tree`` for ``episodes`` episodes in both simulators; episode k uses stream (seed, k) in each."""
-    tokens = tuple(tree)
-    level = fault_level(faults)
-    machine = SideResult()
-    evaluation = evaluate(tokens, scenario=scenario, faults=level, episodes=episodes, seed=seed)
-    machine.completed = list(evaluation.completed)
-    for k in range(episodes):
-        _state_machine_details(tokens, scenario, level, RandomStream.for_episode(seed, k), machine)
+SIMULATORS = ("mujoco", "robosuite")
+
+
+def _mujoco_side(tokens: Tree, scenario: int, level: FaultLevel, seed: int, episodes: int,
+                 render: Path | None) -> SideResult:
     physics = SideResult()
     filmstrip = None
     if render is not None:
@@ -126,4 +116,45 @@ def transfer(
         physics.failures.update(outcome.failures)
     if filmstrip is not None and render is not None:
         filmstrip.save(render)
-    return TransferReport(episodes, physics, machine)
+    return physics
+
+
+def _robosuite_side(tokens: Tree, scenario: int, faults: str, seed: int, episodes: int,
+                    render: Path | None) -> SideResult:
+    """robosuite's episodes, played in its own process (episode 0 filmed when asked)."""
+    from evobt.sims.robosuite.task import play_episode
+
+    physics = SideResult()
+    for k in range(episodes):
+        film = str(render.resolve()) if render is not None and k == 0 else None
+        played = play_episode(tokens, scenario, faults, 0.0, RandomStream.for_episode(seed, k), film)
+        physics.completed.append(bool(played["completed"]))
+        physics.times.append(float(played["time"]))
+        physics.failures.update(played["failures"])
+    return physics
+
+
+def transfer(
+    tree: Sequence[str],
+    *,
+    scenario: int = 1,
+    faults: str = "deterministic",
+    episodes: int = 20,
+    seed: int = 0,
+    render: Path | None = None,
+    sim: str = "mujoco",
+) -> TransferReport:
+    """Run ``tree`` for ``episodes`` episodes in the state machine and in ``sim`` (one of
+    :data:`SIMULATORS`); episode k uses stream (seed, k) in each."""
+    tokens = tuple(tree)
+    level = fault_level(faults)
+    machine = SideResult()
+    evaluation = evaluate(tokens, scenario=scenario, faults=level, episodes=episodes, seed=seed)
+    machine.completed = list(evaluation.completed)
+    for k in range(episodes):
+        _state_machine_details(tokens, scenario, level, RandomStream.for_episode(seed, k), machine)
+    if sim == "robosuite":
+        physics = _robosuite_side(tokens, scenario, faults, seed, episodes, render)
+    else:
+        physics = _mujoco_side(tokens, scenario, level, seed, episodes, render)
+    return TransferReport(episodes, physics, machine, sim)

@@ -18,7 +18,7 @@ from evobt.rng import RandomStream
 from evobt.sims.mujoco.faults import FaultInjector
 from evobt.sims.mujoco.lib import load_mujoco
 from evobt.sims.mujoco.localisation import MAX_RANGE_M, SCAN_ANGLES, ParticleFilter, RangeMap
-from evobt.sims.mujoco.robot import FINGER_OPEN_M, HEAD_DOWN_RAD, STRETCHED, Robot
+from evobt.sims.mujoco.robot import FINGER_OPEN_M, HEAD_DOWN_RAD, STRETCHED, TUCKED, Robot
 from evobt.sims.mujoco.scene import CUBE_HALF_M, GRASP_WELD, LAYOUT, TABLE_TOP_M, build_mjcf, pose_yaw
 from evobt.tasks.pickplace import world
 from evobt.tasks.pickplace.faults import FaultLevel
@@ -154,6 +154,10 @@ class MujocoWorld:
         """Open the fingers; whatever the hand held is let go."""
         self.robot.set_fingers(FINGER_OPEN_M)
         self.data.eq_active[:] = 0
+
+    def arm_tucked(self) -> bool:
+        """Whether the arm stands in its tucked configuration (what a move asks of an empty hand)."""
+        return self.robot.arm().near(TUCKED)
 
     def held_cube(self) -> int | None:
         """The grasped cube while the pads pinch it: a grasp is established by lifting, and

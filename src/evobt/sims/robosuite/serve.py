@@ -1,0 +1,76 @@
+"""robosuite's side of the process boundary: ``python -m evobt.sims.robosuite.serve``.
+
+Reads one JSON request a line on stdin, writes one JSON answer a line on stdout, until
+stdin closes. Whatever else writes to stdout (robosuite, numba) is sent to stderr, so the
+protocol stays clean. Requests (``op``):
+
+- ``episode``: ``tree`` (tokens), ``scenario``, ``faults``, ``delta``, ``state`` (the
+  episode's random stream): the episode's outcome (:class:`.episode.Played`);
+- ``filmstrip``: the same fields and ``path``: the episode played, its key frames saved;
+- ``lift``: ``seed``: robosuite's own ``Lift`` task picked by Tiago's skills, with
+  ``Lift``'s success and grasp checks (:mod:`.lift`);
+- ``ping``: versions.
+
+An error answers ``{"error": "..."}`` and the child goes on.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from typing import Any, TextIO
+
+
+def _protocol_stdout() -> TextIO:
+    """A private copy of stdout for the answers; file descriptor 1 then points at stderr."""
+    answers = os.fdopen(os.dup(1), "w", buffering=1)
+    os.dup2(2, 1)
+    sys.stdout = sys.stderr
+    return answers
+
+
+def handle(request: dict[str, Any]) -> dict[str, Any]:
+    op = request.get("op")
+    if op == "ping":
+        import mujoco
+
+        from evobt.sims.robosuite.load import import_robosuite
+
+        return {"robosuite": import_robosuite().__version__, "mujoco": mujoco.__version__}
+    if op in ("episode", "filmstrip"):
+        from evobt.rng import RandomStream
+        from evobt.sims.robosuite.episode import robosuite_episode
+
+        tree = tuple(request["tree"])
+        stream = RandomStream(int(request["state"]))
+        film = None
+        if op == "filmstrip":
+            from evobt.sims.mujoco.render import Filmstrip
+
+            film = Filmstrip()
+        played = robosuite_episode(tree, int(request["scenario"]), str(request["faults"]),
+                                   float(request.get("delta", 0.0)), stream, film)
+        if film is not None:
+            film.save(request["path"])
+        return played.as_dict()
+    if op == "lift":
+        from evobt.sims.robosuite.lift import scripted_lift
+
+        return scripted_lift(int(request.get("seed", 0)))
+    raise ValueError(f"unknown request {op!r}")
+
+
+def main() -> None:
+    answers = _protocol_stdout()
+    for line in sys.stdin:
+        try:
+            answer = handle(json.loads(line))
+        except Exception as exc:  # the child reports every failure and serves on
+            answer = {"error": f"{type(exc).__name__}: {' '.join(str(exc).split())}"}
+        answers.write(json.dumps(answer) + "\n")
+        answers.flush()
+
+
+if __name__ == "__main__":
+    main()
