@@ -15,9 +15,7 @@ from evobt.genome import read_tree
 from evobt.gp.config import load_config_file, make_config
 from evobt.gp.presets import PRESETS
 from evobt.gp.stepping_stones import (
-    BUCKET_CAP,
     COUNT_BITS,
-    COUNT_CAP,
     EPISODES,
     STOP_COMPLETED,
     WATCHED_ENGINE,
@@ -31,7 +29,7 @@ from evobt.gp.stepping_stones import (
 from evobt.learn import learn
 from evobt.learn.stones import STONES_MIN_GENERATIONS, stones_floor
 from evobt.tasks import load_task
-from evobt.tasks.chores import AssemblyTask, DishesTask
+from evobt.tasks.chores import AssemblyTask
 from test_learn_completion import ButtonTask
 
 SHORT = {"episode_budget": 60_000, "stop_min_generations": 0, "select_episodes": 200, "confirm_episodes": 200,
@@ -40,13 +38,7 @@ SHORT = {"episode_budget": 60_000, "stop_min_generations": 0, "select_episodes":
 
 
 def test_buckets_count_a_thing_done_again_ever_more_coarsely() -> None:
-    counts = (0, 1, 2, 3, 4, 7, 8, 15, 16, 31, 32, 63, 64, 500)
-    assert [bucket(count) for count in counts] == [0, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6, 7, 7]
-
-
-def test_doing_a_thing_in_every_episode_is_told_from_doing_it_twice_in_each() -> None:
-    # what a cap of one a thing per episode missed: the second dish of each episode paid nothing
-    assert bucket(EPISODES) < bucket(2 * EPISODES) < bucket(3 * EPISODES + EPISODES) < bucket(BUCKET_CAP)
+    assert [bucket(count) for count in (0, 1, 2, 3, 4, 7, 8, 50)] == [0, 1, 2, 2, 3, 3, 4, 4]
 
 
 def test_watching_counts_each_condition_turning_true_and_false_and_changes_nothing() -> None:
@@ -130,21 +122,16 @@ def test_a_task_with_a_planning_model_starts_from_its_plan_not_from_stepping_sto
     assert load_task("courier").planning_model is not None
 
 
-def test_an_episodes_record_caps_each_count_and_keeps_what_it_did() -> None:
+def test_an_episodes_record_caps_each_count_at_eight_and_buckets_as_the_counts_would() -> None:
     task = AssemblyTask(3)
     tree = read_tree(task.solved_tree, task.vocabulary)
     fitness, records = watched_scorer(task, "deterministic", 5)([tree, ("fetch_part",)], [0, 0])
     assert records[0] & 1 and not records[1] & 1  # bit 0: completed
-    width = 2 * len(task.vocabulary.conditions)
-    counts = [(records[0] >> (1 + COUNT_BITS * index)) & COUNT_CAP for index in range(width)]
-    assert 0 < max(counts) < COUNT_CAP
+    counts = [(records[0] >> (1 + COUNT_BITS * index)) & 15 for index in range(2 * len(task.vocabulary.conditions))]
+    assert max(counts) <= 8 and sum(counts) > 0
     assert fitness[0] == make_task_scorer(task, "deterministic", 5)([tree], [0])[0][0]
-    # a tree that goes back and forth all episode long: its arrivals are kept as the cap
-    dishes = DishesTask()
-    shuttle = ("s(", "go_to_counter", "go_to_sink", ")")
-    _, (record,) = watched_scorer(dishes, "deterministic", 5)([shuttle], [0])
-    arrivals = dishes.vocabulary.conditions.index("at_counter?")
-    assert (record >> (1 + COUNT_BITS * (2 * arrivals + 1))) & COUNT_CAP == COUNT_CAP
+    # a tree that repeats a thing more than eight times in one episode buckets as "8 or more"
+    assert bucket(sum([8, 1])) == bucket(sum([50, 1])) == 4
 
 
 def test_watched_episodes_are_refused_for_a_task_that_plays_no_episodes_of_its_own() -> None:

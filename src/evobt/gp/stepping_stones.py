@@ -9,16 +9,15 @@ is a chain of several actions per item.
 This search keeps instead the trees that make something new happen in the world, as
 novelty search (Lehman and Stanley, 2011) and MAP-Elites (Mouret and Clune, 2015) do. A
 tree is played on a few common episodes with every condition of the vocabulary watched
-after each action's tick; what it did is how often each condition turned true or false
-(summed over its episodes, bucketed: 0, 1, 2-3, 4-7, ... 64 or more). Trees that did the
-same share a *cell* of an archive, which keeps the fittest of them. Parents are drawn
-from the cells evenly, so a tree that grasped a dish, the first of its kind, breeds as
-much as the best tree so far, and its offspring go on to rinse it, or to grasp a second.
-The search stops once its fittest tree completes three quarters of its episodes (or its
-budget is spent): from there the task's own fitness, which pays for completing, shows
-the way; a tree that completes only now and then, but is less fit than one that does
-nothing, would be lost at once. It hands the archive's best trees to the main search as
-its first generation (:func:`stepping_stones`).
+after each action's tick; what it did is how often each condition turned true (bucketed:
+0, 1, 2-3, 4-7, 8 or more times). Trees that did the same share a *cell* of an archive,
+which keeps the fittest of them. Parents are drawn from the cells evenly, so a tree that
+grasped a dish, the first of its kind, breeds as much as the best tree so far, and its
+offspring go on to rinse it. The search stops once its fittest tree completes three
+quarters of its episodes (or its budget is spent): from there the task's own fitness, which pays for
+completing, shows the way; a tree that completes only now and then, but is less fit than
+one that does nothing, would be lost at once. It hands the archive's best trees to the main search as its first
+generation (:func:`stepping_stones`).
 
 It needs a task that plays its own episodes (:class:`~evobt.tasks.base.SimulatorTask`),
 whose conditions can be asked at any moment.
@@ -67,16 +66,9 @@ BARREN_BATCHES = 50
 vocabulary so small that its archive has bred all it can)."""
 
 
-BUCKET_CAP = 64
-"""Counts are summed over a tree's episodes, then bucketed up to this: 0, 1, 2-3, ..., 32-63,
-64 or more. The top must lie beyond what a solving tree does (items per episode times
-:data:`EPISODES`): a cap of 8, one a thing per episode, gave a tree that loads one dish
-each episode the cell of one that loads all three, so that nothing paid for the second."""
-
-
 def bucket(count: int) -> int:
-    """0, 1, 2-3, 4-7, ... up to :data:`BUCKET_CAP`: doing a thing again counts, ever more coarsely."""
-    return min(count, BUCKET_CAP).bit_length()
+    """0, 1, 2-3, 4-7, 8 or more: doing a thing again counts, ever more coarsely."""
+    return min(count, 8).bit_length()
 
 
 class _Watcher:
@@ -122,16 +114,15 @@ class _Watched:
 
 
 COUNT_BITS = 4
-COUNT_CAP = (1 << COUNT_BITS) - 1
-"""An event count in an episode's record is kept up to 15: a tree that does a thing more
-often than that in one episode repeats it to no end, and more counts would not tell
-apart what the task asks (a few items)."""
+"""Bits of one event count in an episode's record: counts are kept up to 8, which
+:func:`bucket` tells from more, so summing the capped counts of a tree's episodes buckets
+as summing the counts would."""
 
 
 def watched_episode(task: SimulatorTask, faults: str, tree: Tree, stream: RandomStream) -> tuple[float, int]:
     """One episode of ``tree``, played as scoring plays it with the conditions watched: its
     fitness, and a record (bit 0: completed; then each condition's rises and falls, capped
-    at :data:`COUNT_CAP`, :data:`COUNT_BITS` bits each) small enough to come back from a worker."""
+    at 8, :data:`COUNT_BITS` bits each) small enough to come back from a worker."""
     conditions = task.vocabulary.conditions
     flat = flat_tree(tree)
     if flat is None:
@@ -146,7 +137,7 @@ def watched_episode(task: SimulatorTask, faults: str, tree: Tree, stream: Random
     outcome = task.outcome(world, tree, ticks)
     record = bool(outcome.completed)
     for index, count in enumerate(watcher.events):
-        record |= min(count, COUNT_CAP) << (1 + COUNT_BITS * index)
+        record |= min(count, 8) << (1 + COUNT_BITS * index)
     return float(outcome.fitness), record
 
 
