@@ -82,6 +82,8 @@ def rows(results: Results) -> list[tuple[str, ...]]:
             )
         )
     table.extend(mujoco_rows(results.mujoco, results.plan.mujoco_episodes))
+    if results.plan.robosuite_episodes:
+        table.extend(mujoco_rows(results.robosuite, results.plan.robosuite_episodes, "robosuite"))
     return table
 
 
@@ -162,6 +164,8 @@ def markdown(results: Results, command: str) -> str:
         f"- MuJoCo: whole `evobt evaluate --task mujoco --faults F --episodes {plan.mujoco_episodes} --json` "
         f"processes on the Fig. 1 tree (physics episodes, MuJoCo's import included); median of "
         f"{plan.mujoco_repeats}.",
+        f"- robosuite: the same with `--task robosuite --episodes {plan.robosuite_episodes}`, once (an episode "
+        "is played in robosuite's own interpreter, started by the process: its start and scene are counted).",
         "",
         *python_engine_section(results),
         *(section.markdown() for section in results.sections),

@@ -6,7 +6,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from evobt.bench import measure
-from evobt.bench.mujoco import mujoco_installed, mujoco_timing
+from evobt.bench.mujoco import mujoco_installed, mujoco_timing, robosuite_installed
 from evobt.bench.python_engine import EngineRow, measure_python_engine
 from evobt.bench.sections import Section
 from evobt.bench.trees import STANDARD_COUNT, STANDARD_SEED, standard_trees
@@ -34,6 +34,8 @@ class Plan:
     repeats: int = measure.REPEATS
     mujoco_episodes: int = 10
     mujoco_repeats: int = 3
+    robosuite_episodes: int = 2
+    """A robosuite episode of Fig. 1 is about a minute: two, once."""
 
     @classmethod
     def quick(cls, trees: int = 200, generations: int = 300) -> Plan:
@@ -48,6 +50,7 @@ class Plan:
             worker_budget=0,
             mujoco_episodes=1,
             mujoco_repeats=1,
+            robosuite_episodes=0,
             python_engine_episodes=400,
         )
 
@@ -64,6 +67,7 @@ class Results:
     learn_process_s: dict[str, float] = field(default_factory=dict)
     default_search_s: dict[str, float] = field(default_factory=dict)
     mujoco: dict[str, measure.Timing] = field(default_factory=dict)
+    robosuite: dict[str, measure.Timing] = field(default_factory=dict)
     python_engine: list[EngineRow] = field(default_factory=list)
     sections: list[Section] = field(default_factory=list)
     """Tables of their own, after the main one."""
@@ -111,6 +115,10 @@ def run_benchmark(plan: Plan, progress: Callable[[str], None] = lambda _: None) 
         for level in LEVELS:
             progress(f"mujoco {level}")
             results.mujoco[level] = mujoco_timing(level, plan.mujoco_episodes, plan.mujoco_repeats)
+    if plan.robosuite_episodes and robosuite_installed():
+        for level in LEVELS:
+            progress(f"robosuite {level}")
+            results.robosuite[level] = mujoco_timing(level, plan.robosuite_episodes, 1, "robosuite")
     if plan.default_search:
         for level in LEVELS:
             progress(f"default search {level}")

@@ -28,7 +28,7 @@ COMMANDS = {
     "export": "write a tree for other tools",
     "import": "read a BehaviorTree.CPP XML tree",
     "show": "print a tree as an indented tree",
-    "transfer": "run a tree in the MuJoCo simulator and compare with the state machine",
+    "transfer": "run a tree in a physics simulator and compare with the state machine",
     "view": "see runs, trees and episodes in a browser",
     "report": "write the pages of runs and experiments as one HTML file",
 }

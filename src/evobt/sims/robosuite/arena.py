@@ -52,10 +52,12 @@ def _static_box(box: Box) -> Any:
 
 
 class PaperMapEnv(ManipulationEnv):
-    """Tiago in the paper's room, with one cube per spawn of a layout (spec section 3)."""
+    """Tiago in the paper's room, with one cube per spawn of a layout (spec section 3);
+    ``mend=False`` leaves the shipped robot's faults in (to measure them)."""
 
-    def __init__(self, cube_spawns: Sequence[int], **kwargs: Any) -> None:
+    def __init__(self, cube_spawns: Sequence[int], mend: bool = True, **kwargs: Any) -> None:
         self.cube_spawns = list(cube_spawns)
+        self.mend = mend
         for key, value in (("has_renderer", False), ("has_offscreen_renderer", False), ("use_camera_obs", False),
                            ("ignore_done", True), ("initialization_noise", None), ("hard_reset", False),
                            ("control_freq", CONTROL_FREQ)):
@@ -82,7 +84,8 @@ class PaperMapEnv(ManipulationEnv):
     def _setup_references(self) -> None:
         super()._setup_references()
         model = self.sim.model
-        mend_tiago(model, self.robots[0])
+        if self.mend:
+            mend_tiago(model, self.robots[0])
         self.cube_bodies = [model.body_name2id(cube.root_body) for cube in self.cubes]
         self.cube_geoms = [{model.geom_name2id(name) for name in cube.contact_geoms} for cube in self.cubes]
         fixed = [name for box in self.statics for name in box.contact_geoms]

@@ -9,6 +9,7 @@ protocol stays clean. Requests (``op``):
 - ``filmstrip``: the same fields and ``path``: the episode played, its key frames saved;
 - ``lift``: ``seed``: robosuite's own ``Lift`` task picked by Tiago's skills, with
   ``Lift``'s success and grasp checks (:mod:`.lift`);
+- ``drive``: ``mend``: how the base answers its commands (:mod:`.drive`);
 - ``ping``: versions.
 
 An error answers ``{"error": "..."}`` and the child goes on.
@@ -54,6 +55,10 @@ def handle(request: dict[str, Any]) -> dict[str, Any]:
         if film is not None:
             film.save(request["path"])
         return played.as_dict()
+    if op == "drive":
+        from evobt.sims.robosuite.drive import drive_check
+
+        return drive_check(bool(request.get("mend", True)))
     if op == "lift":
         from evobt.sims.robosuite.lift import scripted_lift
 

@@ -1,0 +1,92 @@
+"""robosuite's Tiago behind evobt's process boundary: the shipped robot's faults mended,
+the pick counted by robosuite's own Lift checks, episodes that repeat, errors in one line.
+
+A few short episodes only (an episode of the whole task is a minute or two): the
+detailed figures come from ``evobt transfer --sim robosuite`` (docs/transfer.md)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from evobt.errors import EvobtError
+from evobt.rng import RandomStream
+from evobt.sims.robosuite.link import PYTHON_VARIABLE, Link, interpreter, shared_link
+from evobt.tasks import load_task
+
+pytestmark = pytest.mark.xdist_group("robosuite")
+
+
+def test_robosuite_runs_in_its_own_interpreter_with_the_pinned_versions() -> None:
+    assert shared_link().request(op="ping") == {"robosuite": "1.5.2", "mujoco": "3.3.7"}
+    import mujoco
+
+    assert mujoco.__version__ == "4.0.1"  # evobt's own simulator keeps its version
+
+
+def test_tiagos_pick_lifts_the_cube_by_robosuites_own_checks() -> None:
+    lifted = shared_link().request(op="lift", seed=0)
+    assert lifted["success"] and lifted["grasp"]  # Lift._check_success and _check_grasp
+    assert lifted["cube_rise_m"] > 0.1
+
+
+def test_the_mends_let_tiagos_base_drive_turn_about_its_centre_and_go_where_it_faces() -> None:
+    shipped = shared_link().request(op="drive", mend=False)
+    assert shipped["forward_m"] < 0.01 and shipped["turned_rad"] < 0.1  # robosuite issue #704
+    mended = shared_link().request(op="drive", mend=True)
+    assert mended["forward_m"] == pytest.approx(0.6, abs=0.05)
+    assert mended["turned_rad"] == pytest.approx(1.6, abs=0.1)
+    assert mended["drift_while_turning_m"] < 0.03
+    assert mended["second_forward_m"] == pytest.approx(0.3, abs=0.05)
+    assert mended["drive_off_heading_rad"] < 0.05  # the controller's turned command cancelled
+
+
+def test_an_episode_is_the_same_every_time_it_is_played() -> None:
+    task = load_task("robosuite")
+    tree = ("up",)
+    first = task.score_episode(tree, "stoch3", RandomStream.for_episode(7, 0))
+    again = task.score_episode(tree, "stoch3", RandomStream.for_episode(7, 0))
+    assert first == again
+    assert not first.completed and first.ticks > 0 and first.fitness < -300  # nothing moved: not completed
+
+
+def test_a_request_that_fails_is_one_line_and_the_child_serves_on() -> None:
+    link = shared_link()
+    with pytest.raises(EvobtError, match="robosuite: ValueError: unknown request 'walk'"):
+        link.request(op="walk")
+    with pytest.raises(EvobtError, match="KeyError"):
+        link.request(op="episode", tree=["jump"], scenario=1, faults="deterministic", state=1)
+    assert link.request(op="ping")["robosuite"] == "1.5.2"
+
+
+def test_a_child_that_dies_is_reported_not_hung_on() -> None:
+    link = Link()
+    link.process.kill()
+    link.process.wait()
+    with pytest.raises(EvobtError, match="robosuite's process ended"):
+        link.request(op="ping")
+    link.close()
+
+
+def test_a_missing_interpreter_is_a_one_line_error(monkeypatch: pytest.MonkeyPatch, tmp_path) -> None:
+    monkeypatch.setenv(PYTHON_VARIABLE, str(tmp_path / "python"))
+    with pytest.raises(EvobtError, match="no such interpreter"):
+        interpreter()
+    done = subprocess.run([sys.executable, "-m", "evobt", "evaluate", "--task", "robosuite", "--episodes", "1", "up"],
+                          capture_output=True, text=True, env={**os.environ, PYTHON_VARIABLE: str(tmp_path / "py")})
+    assert done.returncode == 2
+    assert done.stderr.strip().count("\n") == 0 and "no such interpreter" in done.stderr
+
+
+def test_transfer_reports_robosuite_beside_the_state_machine() -> None:
+    done = subprocess.run([sys.executable, "-m", "evobt", "transfer", "--sim", "robosuite", "--episodes", "1",
+                           "--json", "up"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    report = json.loads(done.stdout)
+    assert set(report) == {"robosuite", "state_machine", "episodes"}
+    assert report["robosuite"]["success_rate"] == report["state_machine"]["success_rate"] == 0.0
+    assert set(report["robosuite"]) == set(report["state_machine"])
