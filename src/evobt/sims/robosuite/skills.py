@@ -142,15 +142,16 @@ def pick(w: RobosuiteWorld, slip: bool) -> Controller:
         w.tiago.grip = -0.2
     yield from _hand_path(w, (ahead, left, height + LIFT_M), 1.0)
     held = w.cube_position(cube)[2] > TABLE_TOP_M + CUBE_HALF_M + LIFT_M / 2 and w.grasping(cube)
-    if held:
-        w.grasped = cube
-        w.arm_mode = "pick"
-    else:
+    back = True
+    if not held:
         w.open_gripper()
         yield from _hand_path(w, (ahead, left, height + ABOVE_M), 0.0)
         back = yield from _hand_path(w, ARM_POSES["tuck"], rotation=w.home_rotation)
-        w.arm_mode = "tuck" if back else None
     yield from _shift_by(w, -shift[0], -shift[1])
+    # what the leaves read changes only now, at the end: changed mid-way, a `have_block?` or
+    # `tuck` before the pick would stop ticking it, and its flag would stay raised
+    w.grasped = cube if held else None
+    w.arm_mode = "pick" if held else ("tuck" if back else None)
     return held
 
 
@@ -195,9 +196,9 @@ def place(w: RobosuiteWorld, jam: bool) -> Controller:
     for _ in periods(0.6):
         yield
     released = not w.grasping(cube)
-    if released:
-        w.grasped = None
-        w.arm_mode = "place"
     yield from _hand_path(w, (hand[0], hand[1], hand[2] - drop + 0.064 if released else hand[2]), 0.3)
     yield from _shift_by(w, -shift[0], -shift[1])
+    if released:  # at the end, as a pick's
+        w.grasped = None
+        w.arm_mode = "place"
     return released and w.held_cube() is None
