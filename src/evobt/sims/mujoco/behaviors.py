@@ -17,9 +17,10 @@ from evobt.engine.leaves import Condition
 from evobt.engine.nodes import Behavior
 from evobt.engine.status import Status
 from evobt.sims.mujoco import controllers as c
+from evobt.sims.mujoco.clock import Controller
 from evobt.sims.mujoco.robot import ALL_DOWN, ALL_UP, HEAD_DOWN_RAD, HEAD_UP_RAD, STRETCHED, TUCKED
 from evobt.sims.mujoco.scene import pose_yaw
-from evobt.sims.mujoco.world import Controller, MujocoWorld
+from evobt.sims.mujoco.world import MujocoWorld
 from evobt.tasks.pickplace import world as layout
 from evobt.tasks.pickplace.behaviors import (
     ARM_ACTIONS,

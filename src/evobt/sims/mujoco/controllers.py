@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from evobt.sims.mujoco.clock import CONTROL_DT, Controller
 from evobt.sims.mujoco.faults import MoveFaults
 from evobt.sims.mujoco.localisation import wrap
 from evobt.sims.mujoco.planning import plan
@@ -23,7 +24,7 @@ from evobt.sims.mujoco.robot import (
     ArmPose,
 )
 from evobt.sims.mujoco.scene import CUBE_HALF_M, TABLE_TOP_M
-from evobt.sims.mujoco.world import CONTROL_DT, Controller, MujocoWorld
+from evobt.sims.mujoco.world import MujocoWorld
 from evobt.tasks.pickplace import world as world_layout
 
 SPEED = 0.3

@@ -10,27 +10,24 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from collections.abc import Callable, Generator
+from collections.abc import Callable
 
 import numpy as np
 
 from evobt.rng import RandomStream
+from evobt.sims.mujoco.clock import CONTROL_DT, PeriodClock
 from evobt.sims.mujoco.faults import FaultInjector
 from evobt.sims.mujoco.lib import load_mujoco
-from evobt.sims.mujoco.localisation import MAX_RANGE_M, SCAN_ANGLES, ParticleFilter, RangeMap
+from evobt.sims.mujoco.localisation import ParticleFilter, RangeMap
 from evobt.sims.mujoco.robot import FINGER_OPEN_M, HEAD_DOWN_RAD, STRETCHED, TUCKED, Robot
 from evobt.sims.mujoco.scene import CUBE_HALF_M, GRASP_WELD, LAYOUT, TABLE_TOP_M, build_mjcf, pose_yaw
 from evobt.tasks.pickplace import world
 from evobt.tasks.pickplace.faults import FaultLevel
 
-CONTROL_DT = 0.1
-SCAN_PERIOD_S = 0.5
-RANGE_NOISE_M = 0.02
 GOAL_TOLERANCE_M = 0.12
-Controller = Generator[None, None, bool]
 
 
-class MujocoWorld:
+class MujocoWorld(PeriodClock):
     """State of one episode of one cube layout."""
 
     def __init__(self, cube_spawns: list[int], faults: FaultLevel, stream: RandomStream) -> None:
@@ -77,37 +74,10 @@ class MujocoWorld:
 
     def advance(self) -> None:
         """One control period: physics, odometry into the filter, and a scan now and then."""
-        x0, y0, yaw0 = self.robot.pose()
+        before = self.robot.pose()
         self._step_physics(CONTROL_DT)
         self.robot.stop_base()
-        x1, y1, yaw1 = self.robot.pose()
-        forward = (x1 - x0) * math.cos(yaw0) + (y1 - y0) * math.sin(yaw0)
-        turn = math.remainder(yaw1 - yaw0, 2 * math.pi)
-        odometry_forward = forward * (1.0 + self.rng.normal(0.0, 0.01))
-        odometry_turn = turn + self.rng.normal(0.0, 0.002) * (abs(turn) + abs(forward) > 1e-4)
-        self.filter.predict(odometry_forward, odometry_turn)
-        if self.filter.converged and self.time - self._last_scan >= SCAN_PERIOD_S:
-            self._last_scan = self.time
-            self.filter.correct(self.scan())
-
-    def scan(self) -> np.ndarray:
-        ranges = self.robot.range_scan(SCAN_ANGLES, MAX_RANGE_M)
-        return np.minimum(ranges + self.rng.normal(0.0, RANGE_NOISE_M, len(ranges)), MAX_RANGE_M)
-
-    def run(self, controller: Controller, seconds: float) -> bool | None:
-        """Drive ``controller`` for up to ``seconds``; its result, or None if still running."""
-        end = self.time + seconds - 1e-9
-        while self.time < end:
-            try:
-                next(controller)
-            except StopIteration as finished:
-                return bool(finished.value)
-            self.advance()
-        return None
-
-    def notify(self, label: str) -> None:
-        if self.observer is not None:
-            self.observer(label)
+        self.odometry(before)
 
     # ----- physical facts the conditions read -----
 

@@ -19,11 +19,12 @@ import math
 
 import numpy as np
 
+from evobt.sims.mujoco.clock import Controller
 from evobt.sims.mujoco.controllers import PICK_TURN_RAD, at_pose, head_to, localise, navigate, periods
 from evobt.sims.mujoco.robot import ArmPose
 from evobt.sims.robosuite.arena import CUBE_HALF_M, TABLE_TOP_M
 from evobt.sims.robosuite.tiago import ARM_POSES, HAND_DOWN, rotate
-from evobt.sims.robosuite.world import Controller, RobosuiteWorld
+from evobt.sims.robosuite.world import RobosuiteWorld
 from evobt.tasks.pickplace import world as spec
 
 __all__ = ["arm_to", "head_to", "localise", "navigate", "near_pose", "pick", "place"]

@@ -14,14 +14,15 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from collections.abc import Callable, Generator
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from evobt.rng import RandomStream
+from evobt.sims.mujoco.clock import PeriodClock
 from evobt.sims.mujoco.faults import FaultInjector
-from evobt.sims.mujoco.localisation import MAX_RANGE_M, SCAN_ANGLES, ParticleFilter, RangeMap
+from evobt.sims.mujoco.localisation import ParticleFilter, RangeMap
 from evobt.sims.mujoco.robot import HEAD_DOWN_RAD
 from evobt.sims.mujoco.scene import LAYOUT, pose_yaw
 from evobt.sims.robosuite.arena import CUBE_HALF_M, TABLE_TOP_M, PaperMapEnv
@@ -29,15 +30,8 @@ from evobt.sims.robosuite.tiago import ARM_POSES, HAND_DOWN, Tiago
 from evobt.tasks.pickplace import world as spec
 from evobt.tasks.pickplace.faults import FaultLevel
 
-CONTROL_DT = 0.1
-SCAN_PERIOD_S = 0.5
-RANGE_NOISE_M = 0.02
 GOAL_TOLERANCE_M = 0.12
 SETTLE_PERIODS = 30
-SIDESTEP_M = 1e-3
-"""A period's sideways motion beyond which odometry reports it (a base that only drives and
-turns slips sideways by less)."""
-Controller = Generator[None, None, bool]
 
 
 HEAD_SETTLED_RAD = 0.02
@@ -80,8 +74,11 @@ class Body:
     def set_head(self, tilt: float) -> None:
         self.tiago.head[1] = -tilt
 
+    def range_scan(self, angles: np.ndarray, max_range: float) -> np.ndarray:
+        return self.tiago.range_scan(angles, max_range)
 
-class RobosuiteWorld:
+
+class RobosuiteWorld(PeriodClock):
     """State of one episode of one cube layout, in an environment reset for it."""
 
     def __init__(self, env: PaperMapEnv, faults: FaultLevel, stream: RandomStream) -> None:
@@ -144,40 +141,10 @@ class RobosuiteWorld:
 
     def advance(self) -> None:
         """One control period: the commands, odometry into the filter, a scan now and then."""
-        x0, y0, yaw0 = self.robot.pose()
+        before = self.robot.pose()
         self.tiago.step(base=self.robot.base)
         self.robot.base = (0.0, 0.0, 0.0)
-        x1, y1, yaw1 = self.robot.pose()
-        forward = (x1 - x0) * math.cos(yaw0) + (y1 - y0) * math.sin(yaw0)
-        left = -(x1 - x0) * math.sin(yaw0) + (y1 - y0) * math.cos(yaw0)
-        turn = math.remainder(yaw1 - yaw0, 2 * math.pi)
-        odometry_forward = forward * (1.0 + self.rng.normal(0.0, 0.01))
-        odometry_turn = turn + self.rng.normal(0.0, 0.002) * (abs(turn) + abs(forward) > 1e-4)
-        if abs(left) > SIDESTEP_M:  # only a pick's or a place's sidestep: drives go ahead and turn
-            self.filter.predict_side(left * (1.0 + self.rng.normal(0.0, 0.01)))
-        self.filter.predict(odometry_forward, odometry_turn)
-        if self.filter.converged and self.time - self._last_scan >= SCAN_PERIOD_S:
-            self._last_scan = self.time
-            self.filter.correct(self.scan())
-
-    def scan(self) -> np.ndarray:
-        ranges = self.tiago.range_scan(SCAN_ANGLES, MAX_RANGE_M)
-        return np.minimum(ranges + self.rng.normal(0.0, RANGE_NOISE_M, len(ranges)), MAX_RANGE_M)
-
-    def run(self, controller: Controller, seconds: float) -> bool | None:
-        """Drive ``controller`` for up to ``seconds``; its result, or None if still running."""
-        end = self.time + seconds - 1e-9
-        while self.time < end:
-            try:
-                next(controller)
-            except StopIteration as finished:
-                return bool(finished.value)
-            self.advance()
-        return None
-
-    def notify(self, label: str) -> None:
-        if self.observer is not None:
-            self.observer(label)
+        self.odometry(before, sideways=True)
 
     # ----- physical facts the conditions read -----
 
