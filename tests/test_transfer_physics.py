@@ -17,9 +17,10 @@ from evobt.genome.forms import read_tree  # noqa: E402
 from evobt.rng import RandomStream  # noqa: E402
 from evobt.sims.mujoco import controllers  # noqa: E402
 from evobt.sims.mujoco.episode import mujoco_episode, play_mujoco  # noqa: E402
+from evobt.sims.mujoco.goal import GOAL_TOLERANCE_M  # noqa: E402
 from evobt.sims.mujoco.robot import HEAD_DOWN_RAD, HEAD_UP_RAD, TUCKED  # noqa: E402
 from evobt.sims.mujoco.scene import CUBE_HALF_M, TABLE_TOP_M, pose_yaw  # noqa: E402
-from evobt.sims.mujoco.world import GOAL_TOLERANCE_M, MujocoWorld  # noqa: E402
+from evobt.sims.mujoco.world import MujocoWorld  # noqa: E402
 from evobt.tasks.pickplace import world as layout  # noqa: E402
 from evobt.tasks.pickplace.behaviors import VOCABULARY  # noqa: E402
 from evobt.tasks.pickplace.faults import fault_level  # noqa: E402

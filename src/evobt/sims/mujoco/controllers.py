@@ -226,7 +226,7 @@ def _turn_to(world: MujocoWorld, yaw: float) -> Controller:
     return False
 
 
-def _cube_in_view(world: MujocoWorld) -> int | None:
+def cube_in_view(world: MujocoWorld) -> int | None:
     """The nearest cube the head camera sees, within arm's length of the base."""
     x, y, _ = world.robot.pose()
     seen = []
@@ -252,7 +252,7 @@ def _out_of_frame(local: tuple[float, float], pose: tuple[float, float, float]) 
     return x + ahead * math.cos(yaw) - left * math.sin(yaw), y + ahead * math.sin(yaw) + left * math.cos(yaw)
 
 
-def _cube_in_base_frame(world: MujocoWorld, cube: int) -> tuple[float, float, float]:
+def cube_in_base_frame(world: MujocoWorld, cube: int) -> tuple[float, float, float]:
     """The camera's measurement of the cube, in the base frame (a few millimetres of noise)."""
     position = world.cube_position(cube) + world.rng.normal(0.0, 0.003, 3)
     forward, side = _into_frame((position[0], position[1]), world.robot.pose())
@@ -267,17 +267,17 @@ def pick(world: MujocoWorld, slip: bool) -> Controller:
         return False
     for _ in periods(0.5):
         yield
-    cube = _cube_in_view(world)
+    cube = cube_in_view(world)
     if cube is None:
         return False
     for _ in periods(3.0):
-        forward, side, _ = _cube_in_base_frame(world, cube)
+        forward, side, _ = cube_in_base_frame(world, cube)
         bearing = math.atan2(side, forward)
         if abs(bearing) < 0.01:
             break
         robot.drive(0.0, float(np.clip(3.0 * bearing, -0.5, 0.5)))
         yield
-    forward, _, height = _cube_in_base_frame(world, cube)
+    forward, _, height = cube_in_base_frame(world, cube)
     reach = forward - GRASP_OFFSET_M
     if not 0.1 < reach < 0.58:
         return False

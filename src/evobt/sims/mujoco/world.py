@@ -8,7 +8,6 @@ halted action leaves the robot standing.
 
 from __future__ import annotations
 
-import math
 from collections import Counter
 from collections.abc import Callable
 
@@ -17,17 +16,16 @@ import numpy as np
 from evobt.rng import RandomStream
 from evobt.sims.mujoco.clock import CONTROL_DT, PeriodClock
 from evobt.sims.mujoco.faults import FaultInjector
+from evobt.sims.mujoco.goal import CubesAtGoal
 from evobt.sims.mujoco.lib import load_mujoco
 from evobt.sims.mujoco.localisation import ParticleFilter, RangeMap
 from evobt.sims.mujoco.robot import FINGER_OPEN_M, HEAD_DOWN_RAD, STRETCHED, TUCKED, Robot
-from evobt.sims.mujoco.scene import CUBE_HALF_M, GRASP_WELD, LAYOUT, TABLE_TOP_M, build_mjcf, pose_yaw
+from evobt.sims.mujoco.scene import GRASP_WELD, LAYOUT, build_mjcf, pose_yaw
 from evobt.tasks.pickplace import world
 from evobt.tasks.pickplace.faults import FaultLevel
 
-GOAL_TOLERANCE_M = 0.12
 
-
-class MujocoWorld(PeriodClock):
+class MujocoWorld(PeriodClock, CubesAtGoal):
     """State of one episode of one cube layout."""
 
     def __init__(self, cube_spawns: list[int], faults: FaultLevel, stream: RandomStream) -> None:
@@ -135,14 +133,3 @@ class MujocoWorld(PeriodClock):
         if self.grasped is None or self.pinched_cube() != self.grasped:
             return None
         return self.grasped
-
-    def cube_at_goal(self, cube: int) -> bool:
-        if cube >= len(self.cubes):
-            return False
-        position = self.cube_position(cube)
-        gx, gy, _ = world.CUBE_GOAL
-        resting = abs(position[2] - (TABLE_TOP_M + CUBE_HALF_M)) < 0.01
-        return resting and math.hypot(position[0] - gx, position[1] - gy) < GOAL_TOLERANCE_M
-
-    def task_done(self) -> bool:
-        return self.held_cube() is None and all(self.cube_at_goal(k) for k in range(len(self.cubes)))

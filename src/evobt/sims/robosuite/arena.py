@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from evobt.sims.mujoco.scene import LAYOUT, TABLES, Box, pose_yaw
+from evobt.sims.mujoco.scene import CUBE_HALF_M, LAYOUT, TABLE_TOP_M, TABLES, Box, pose_yaw
 from evobt.sims.robosuite.load import import_robosuite
 from evobt.sims.robosuite.patches import mend_tiago
 from evobt.sims.robosuite.tiago import STATIC_RAY_GROUP
@@ -33,10 +33,7 @@ from robosuite.models.arenas import MultiTableArena  # noqa: E402
 from robosuite.models.objects import BoxObject  # noqa: E402
 from robosuite.models.tasks import ManipulationTask  # noqa: E402
 
-TABLE_TOP_M = 0.8375
-"""The spec's table height (the cubes' z in its spawns less half a cube)."""
 TABLE_THICKNESS_M = 0.05
-CUBE_HALF_M = 0.025
 CUBE_DENSITY = 800.0
 """0.1 kg for a 5 cm cube, as in evobt's MuJoCo scene."""
 CONTROL_FREQ = 10

@@ -17,13 +17,23 @@ from __future__ import annotations
 
 import math
 
+import mujoco
 import numpy as np
 
 from evobt.sims.mujoco.clock import Controller
-from evobt.sims.mujoco.controllers import PICK_TURN_RAD, at_pose, head_to, localise, navigate, periods
+from evobt.sims.mujoco.controllers import (
+    PICK_TURN_RAD,
+    at_pose,
+    cube_in_base_frame,
+    cube_in_view,
+    head_to,
+    localise,
+    navigate,
+    periods,
+)
 from evobt.sims.mujoco.robot import ArmPose
-from evobt.sims.robosuite.arena import CUBE_HALF_M, TABLE_TOP_M
-from evobt.sims.robosuite.tiago import ARM_POSES, HAND_DOWN, rotate
+from evobt.sims.mujoco.scene import CUBE_HALF_M, TABLE_TOP_M
+from evobt.sims.robosuite.tiago import ARM_POSES, FIXED_SHAPES, HAND_DOWN, rotate
 from evobt.sims.robosuite.world import RobosuiteWorld
 from evobt.tasks.pickplace import world as spec
 
@@ -33,7 +43,6 @@ PICK_SPOT = (0.55, -0.22)
 ARM_SPEED_MS = 0.25
 REACHED_M = 0.03
 LINE_UP_M = 0.01
-SEE_RANGE_M = 1.0
 ABOVE_M = 0.12
 LIFT_M = 0.1
 SURFACE_M = 0.3
@@ -102,22 +111,6 @@ def _shift_by(w: RobosuiteWorld, ahead: float, left: float) -> Controller:
     return False
 
 
-def _cube_in_view(w: RobosuiteWorld) -> int | None:
-    x, y, _ = w.robot.pose()
-    seen = []
-    for cube in w.cubes:
-        position = w.cube_position(cube)
-        distance = math.hypot(position[0] - x, position[1] - y)
-        if distance < SEE_RANGE_M and w.tiago.sees(position, w.env.cube_geoms[cube]):
-            seen.append((distance, cube))
-    return min(seen)[1] if seen else None
-
-
-def _measured(w: RobosuiteWorld, cube: int) -> np.ndarray:
-    """The camera's measurement of a cube in the base frame (a few millimetres of noise)."""
-    return w.tiago.in_base_frame(w.cube_position(cube) + w.rng.normal(0.0, 0.003, 3))
-
-
 def pick(w: RobosuiteWorld, slip: bool) -> Controller:
     """See a cube, line the hand up, reach down, close, lift; success if robosuite's grasp
     check holds with the cube lifted. A slip (the fault level's) loosens the grip as it lifts."""
@@ -126,13 +119,13 @@ def pick(w: RobosuiteWorld, slip: bool) -> Controller:
         return False
     for _ in periods(0.5):
         yield
-    cube = _cube_in_view(w)
+    cube = cube_in_view(w)  # type: ignore[arg-type]
     if cube is None:
         return False
-    ahead, left, height = _measured(w, cube)
+    ahead, left, height = cube_in_base_frame(w, cube)  # type: ignore[arg-type]
     shift = (ahead - PICK_SPOT[0], left - PICK_SPOT[1])
     yield from _shift_by(w, *shift)
-    ahead, left, height = _measured(w, cube)
+    ahead, left, height = cube_in_base_frame(w, cube)  # type: ignore[arg-type]
     w.open_gripper()
     yield from _hand_path(w, (ahead, left, height + ABOVE_M))
     yield from _hand_path(w, (ahead, left, height))
@@ -158,16 +151,9 @@ def pick(w: RobosuiteWorld, slip: bool) -> Controller:
 
 def _surface_below(w: RobosuiteWorld, cube: int) -> float:
     """Free drop under the held cube to the room's fixed shapes (a table, else the floor)."""
-    import mujoco
-
-    from evobt.sims.robosuite.tiago import STATIC_RAY_GROUP
-
     position = w.cube_position(cube)
-    groups = np.zeros(6, dtype=np.uint8)
-    groups[STATIC_RAY_GROUP] = 1
     hit = np.zeros(1, dtype=np.int32)
-    distance = mujoco.mj_ray(w.env.sim.model._model, w.env.sim.data._data, position, np.array([0.0, 0.0, -1.0]),
-                             groups, 1, -1, hit)
+    distance = mujoco.mj_ray(w.model, w.data, position, np.array([0.0, 0.0, -1.0]), FIXED_SHAPES, 1, -1, hit)
     return float(position[2]) if distance < 0 else distance - CUBE_HALF_M
 
 

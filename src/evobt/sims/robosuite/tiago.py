@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import mujoco
 import numpy as np
 
 TORSO_M = 0.35
@@ -34,6 +35,10 @@ CAMERA_CLEARANCE_M = 0.08
 """The head's collision shape reaches 3 cm in front of its camera: view rays start beyond it."""
 STATIC_RAY_GROUP = 3
 """The geom group the room's fixed shapes are given, so the range scan sees only them."""
+FIXED_SHAPES = np.array([group == STATIC_RAY_GROUP for group in range(6)], dtype=np.uint8)
+"""The geom groups a range ray meets: the room's fixed shapes only."""
+IN_VIEW = np.array([group in (0, STATIC_RAY_GROUP) for group in range(6)], dtype=np.uint8)
+"""The geom groups a camera ray meets: every collision shape (group 0) and the fixed ones."""
 
 
 HAND_DOWN = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
@@ -168,17 +173,13 @@ class Tiago:
     def range_scan(self, angles: np.ndarray, max_range: float) -> np.ndarray:
         """Distances along ``angles`` (radians, base frame) to the room's fixed shapes."""
         mj = self.sim.model._model, self.sim.data._data
-        import mujoco
-
         x, y, yaw = self.pose()
         origin = np.array([x, y, LIDAR_HEIGHT_M])
-        groups = np.zeros(6, dtype=np.uint8)
-        groups[STATIC_RAY_GROUP] = 1
         hit = np.zeros(1, dtype=np.int32)
         ranges = np.full(len(angles), max_range)
         for index, angle in enumerate(angles):
             direction = np.array([math.cos(yaw + angle), math.sin(yaw + angle), 0.0])
-            distance = mujoco.mj_ray(*mj, origin, direction, groups, 1, -1, hit)
+            distance = mujoco.mj_ray(*mj, origin, direction, FIXED_SHAPES, 1, -1, hit)
             if 0 <= distance < max_range:
                 ranges[index] = distance
         return ranges
@@ -186,8 +187,6 @@ class Tiago:
     def sees(self, point: np.ndarray, geoms: set[int], max_range: float = 2.5) -> bool:
         """Whether ``point`` of a body made of ``geoms`` is in the head camera's view, and the
         first thing a ray from the camera meets on its way there."""
-        import mujoco
-
         position = np.array(self.sim.data.cam_xpos[self.camera])
         frame = np.array(self.sim.data.cam_xmat[self.camera]).reshape(3, 3)
         local = frame.T @ (np.asarray(point) - position)
@@ -198,10 +197,9 @@ class Tiago:
         if abs(local[1]) > half * depth or abs(local[0]) > half * depth * 4 / 3:
             return False
         hit = np.zeros(1, dtype=np.int32)
-        groups = np.array([1, 0, 0, 1, 0, 0], dtype=np.uint8)
         ray = np.asarray(point) - position
         start = position + CAMERA_CLEARANCE_M * ray / np.linalg.norm(ray)  # out of the head's own shape
-        mujoco.mj_ray(self.sim.model._model, self.sim.data._data, start, ray, groups, 1, -1, hit)
+        mujoco.mj_ray(self.sim.model._model, self.sim.data._data, start, ray, IN_VIEW, 1, -1, hit)
         return int(hit[0]) in geoms
 
 

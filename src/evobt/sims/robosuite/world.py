@@ -12,7 +12,6 @@ each one ``env.step`` of the shipped controllers at robosuite's own physics sett
 
 from __future__ import annotations
 
-import math
 from collections import Counter
 from collections.abc import Callable
 from typing import Any
@@ -22,15 +21,15 @@ import numpy as np
 from evobt.rng import RandomStream
 from evobt.sims.mujoco.clock import PeriodClock
 from evobt.sims.mujoco.faults import FaultInjector
+from evobt.sims.mujoco.goal import CubesAtGoal
 from evobt.sims.mujoco.localisation import ParticleFilter, RangeMap
 from evobt.sims.mujoco.robot import HEAD_DOWN_RAD
 from evobt.sims.mujoco.scene import LAYOUT, pose_yaw
-from evobt.sims.robosuite.arena import CUBE_HALF_M, TABLE_TOP_M, PaperMapEnv
+from evobt.sims.robosuite.arena import PaperMapEnv
 from evobt.sims.robosuite.tiago import ARM_POSES, HAND_DOWN, Tiago
 from evobt.tasks.pickplace import world as spec
 from evobt.tasks.pickplace.faults import FaultLevel
 
-GOAL_TOLERANCE_M = 0.12
 SETTLE_PERIODS = 30
 
 
@@ -74,11 +73,14 @@ class Body:
     def set_head(self, tilt: float) -> None:
         self.tiago.head[1] = -tilt
 
+    def sees(self, point: np.ndarray, geoms: set[int]) -> bool:
+        return self.tiago.sees(point, geoms)
+
     def range_scan(self, angles: np.ndarray, max_range: float) -> np.ndarray:
         return self.tiago.range_scan(angles, max_range)
 
 
-class RobosuiteWorld(PeriodClock):
+class RobosuiteWorld(PeriodClock, CubesAtGoal):
     """State of one episode of one cube layout, in an environment reset for it."""
 
     def __init__(self, env: PaperMapEnv, faults: FaultLevel, stream: RandomStream) -> None:
@@ -89,6 +91,8 @@ class RobosuiteWorld(PeriodClock):
         self.rng = np.random.default_rng(stream.next_u64())
         self.faults = FaultInjector(faults, stream)
         self.cubes = list(range(len(env.cubes)))
+        self.cube_geoms = env.cube_geoms
+        """Each cube's collision shapes (what the head camera's ray must meet first)."""
         self.manipulating = False
         self.moving = False
         self.grasped: int | None = None
@@ -173,14 +177,3 @@ class RobosuiteWorld(PeriodClock):
 
     def head_down(self) -> bool:
         return abs(self.robot.joint("head_tilt") - HEAD_DOWN_RAD) < 0.1
-
-    def cube_at_goal(self, cube: int) -> bool:
-        if cube >= len(self.cubes):
-            return False
-        position = self.cube_position(cube)
-        gx, gy, _ = spec.CUBE_GOAL
-        resting = abs(position[2] - (TABLE_TOP_M + CUBE_HALF_M)) < 0.01
-        return resting and math.hypot(position[0] - gx, position[1] - gy) < GOAL_TOLERANCE_M
-
-    def task_done(self) -> bool:
-        return self.held_cube() is None and all(self.cube_at_goal(k) for k in range(len(self.cubes)))
