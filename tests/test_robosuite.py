@@ -15,7 +15,11 @@ import pytest
 
 from evobt.errors import EvobtError
 from evobt.rng import RandomStream
+from evobt.export.trace_text import render_trace
+from evobt.sims.mujoco.clock import CONTROL_DT
 from evobt.sims.robosuite.link import PYTHON_VARIABLE, Link, interpreter, shared_link
+from evobt.sims.robosuite.task import trace_robosuite
+from evobt.sims.robosuite.tiago import BASE_ACCEL_MS2, BASE_TURN_ACCEL_RADS2, ramped
 from evobt.tasks import load_task
 
 pytestmark = pytest.mark.xdist_group("robosuite")
@@ -52,6 +56,25 @@ def test_an_episode_is_the_same_every_time_it_is_played() -> None:
     again = task.score_episode(tree, "stoch3", RandomStream.for_episode(7, 0))
     assert first == again
     assert not first.completed and first.ticks > 0 and first.fitness < -300  # nothing moved: not completed
+
+
+def test_a_traced_episode_is_the_played_one() -> None:
+    tree = ("up",)
+    outcome = load_task("robosuite").score_episode(tree, "stoch3", RandomStream.for_episode(7, 2))
+    trace = trace_robosuite(tree, 1, "stoch3", 7, 2)
+    assert trace.completed == outcome.completed and "robosuite" in trace.setting
+    assert sum(len(play.ticks) for play in trace.plays) == outcome.ticks
+    clocks = [tick.clock for tick in trace.plays[0].ticks]
+    assert clocks == sorted(clocks) and clocks[-1] > 0
+    assert "the root succeeded 2 ticks in a row" in render_trace(trace)
+
+
+def test_the_base_command_is_ramped_as_a_drive_limits_it() -> None:
+    step = BASE_ACCEL_MS2 * CONTROL_DT
+    turn_step = BASE_TURN_ACCEL_RADS2 * CONTROL_DT
+    assert ramped((0.0, 0.0, 0.0), (0.3, -0.2, 0.8)) == pytest.approx((step, -step, turn_step))
+    assert ramped((0.3, 0.0, 0.8), (0.3, 0.0, 0.0)) == pytest.approx((0.3, 0.0, 0.8 - turn_step))
+    assert ramped((0.3, 0.0, 0.1), (0.31, 0.0, 0.0)) == pytest.approx((0.31, 0.0, 0.0))  # near: reached
 
 
 def test_a_request_that_fails_is_one_line_and_the_child_serves_on() -> None:

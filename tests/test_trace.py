@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 import subprocess
 import sys
 import textwrap
@@ -23,7 +24,7 @@ from evobt.engine.episode import EpisodeLimits, run_episode
 from evobt.engine.status import Status
 from evobt.errors import EvobtError
 from evobt.evaluate.trace import trace_episode
-from evobt.evaluate.trace_record import LeafWatcher, leaf_tokens, root_status
+from evobt.evaluate.trace_record import LeafWatcher, leaf_tokens, root_status, trace_from_data, trace_to_data
 from evobt.export.trace_picture import STATUS_COLOURS, trace_png, trace_svg
 from evobt.export.trace_text import render_trace
 from evobt.genome import read_tree
@@ -187,6 +188,11 @@ class _CountedRoot:
         self.root.halt()
 
 
+def test_a_trace_sent_as_json_reads_back_unchanged() -> None:
+    trace = trace_episode(read_tree(FIG1, VOCABULARY), PickPlaceTask(2), "stoch3", 3, 4)
+    assert trace_from_data(json.loads(json.dumps(trace_to_data(trace)))) == trace
+
+
 def test_the_root_status_derived_from_the_leaves_is_the_engines() -> None:
     for index, tree in enumerate(standard_trees(count=150, seed=11)):
         world = PickPlaceWorld([0], PickPlaceTask().fault_levels["stoch4"], RandomStream.for_episode(1, index))
@@ -293,6 +299,9 @@ def test_the_command_prints_the_ticks_and_writes_the_pictures(tmp_path: Path) ->
         (["--episode", "0", "--sim", "mujoco", "-o", "t.btlog"], "a .btlog records BehaviorTree.CPP"),
         (["--episode", "0", "--sim", "mujoco", "--task", "bricks"], "--sim mujoco plays the pickplace task only"),
         (["--episode", "0", "--task", "mujoco"], "traced as --task pickplace --sim mujoco"),
+        (["--episode", "0", "--task", "robosuite"], "traced as --task pickplace --sim robosuite"),
+        (["--episode", "0", "--sim", "robosuite", "-o", "t.btlog"], "not robosuite"),
+        (["--episode", "0", "--sim", "robosuite", "--task", "bricks"], "--sim robosuite plays the pickplace task only"),
     ],
 )
 def test_bad_input_is_one_error_line(args: list[str], message: str, tmp_path: Path,

@@ -35,7 +35,8 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--episode", type=whole_number(0, MAX_SEED), required=True, metavar="K",
                         help="which episode of the scoring to play (0 is the first)")
     add_seed_option(parser)
-    parser.add_argument("--sim", choices=("mujoco",), help="play the episode in MuJoCo physics (pickplace only)")
+    parser.add_argument("--sim", choices=("mujoco", "robosuite"),
+                        help="play the episode in physics: evobt's MuJoCo or robosuite's Tiago (pickplace only)")
     parser.add_argument("-o", "--output", action="append", default=[], metavar="FILE",
                         help="also write FILE: .png or .svg (a picture), .btlog (BehaviorTree.CPP's log); repeatable")
     parser.set_defaults(run=run)
@@ -49,8 +50,8 @@ def _outputs(args: argparse.Namespace) -> list[Path]:
         if not path.parent.resolve().is_dir():
             raise EvobtError(f"cannot write {path}: no such directory")
     logs = any(path.suffix == ".btlog" for path in paths)
-    if logs and args.sim == "mujoco":
-        raise EvobtError("a .btlog records BehaviorTree.CPP playing the task's own simulator, not MuJoCo")
+    if logs and args.sim is not None:
+        raise EvobtError(f"a .btlog records BehaviorTree.CPP playing the task's own simulator, not {args.sim}")
     if logs and importlib.util.find_spec("behaviortreepy") is None:
         raise EvobtError("a .btlog is written by BehaviorTree.CPP: pip install 'evobt[interop]'")
     return paths
@@ -64,10 +65,11 @@ def _write(path: Path, data: bytes) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.task == "mujoco":
-        raise EvobtError("the mujoco task is traced as --task pickplace --sim mujoco (its leaves are watched there)")
-    if args.sim == "mujoco" and args.task != "pickplace":
-        raise EvobtError("--sim mujoco plays the pickplace task only")
+    if args.task in ("mujoco", "robosuite"):
+        raise EvobtError(f"the {args.task} task is traced as --task pickplace --sim {args.task} "
+                         "(its leaves are watched there)")
+    if args.sim is not None and args.task != "pickplace":
+        raise EvobtError(f"--sim {args.sim} plays the pickplace task only")
     outputs = _outputs(args)
     task = task_from_options(args)
     tree = read_tree(tree_text(args.tree), task.vocabulary)
@@ -76,6 +78,10 @@ def run(args: argparse.Namespace) -> int:
         from evobt.sims.mujoco_trace import trace_mujoco
 
         trace = trace_mujoco(tree, args.scenario or 1, faults, args.seed, args.episode)
+    elif args.sim == "robosuite":
+        from evobt.sims.robosuite.task import trace_robosuite
+
+        trace = trace_robosuite(tree, args.scenario or 1, faults, args.seed, args.episode)
     else:
         trace = trace_episode(tree, task, faults, args.seed, args.episode)
     sys.stdout.write(render_trace(trace))

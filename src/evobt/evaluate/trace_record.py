@@ -10,7 +10,8 @@ and the root's status follows from the statuses of the leaves that ran
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
+from typing import Any
 
 from evobt.engine.episode import EpisodeLimits
 from evobt.engine.nodes import Behavior
@@ -243,3 +244,30 @@ class LeafWatcher:
         self._before = after
         self._ran, self._order, self._events = {}, [], []
         self._open = False
+
+
+# ----- a trace as plain data (robosuite's child process sends its traces so) -----
+
+
+def trace_to_data(trace: EpisodeTrace) -> dict[str, Any]:
+    """The trace as JSON-ready values; :func:`trace_from_data` reads them back unchanged."""
+    return asdict(trace)
+
+
+def _tick_from_data(data: Mapping[str, Any]) -> Tick:
+    return Tick(int(data["number"]), tuple((int(position), Status(status)) for position, status in data["leaves"]),
+                Status(data["root"]), tuple(Change(**change) for change in data["changes"]),
+                tuple(data["events"]), data["clock"])
+
+
+def _play_from_data(data: Mapping[str, Any]) -> Play:
+    ending = data["ending"]
+    return Play(data["title"], dict(data["start"]), tuple(_tick_from_data(tick) for tick in data["ticks"]),
+                Ending(ending["reason"], int(ending["tick"]), EpisodeLimits(**ending["limits"])),
+                bool(data["goal"]), data["fitness"])
+
+
+def trace_from_data(data: Mapping[str, Any]) -> EpisodeTrace:
+    return EpisodeTrace(tuple(data["tree"]), data["setting"], data["faults"], int(data["seed"]), int(data["episode"]),
+                        tuple(_play_from_data(play) for play in data["plays"]), bool(data["completed"]),
+                        data["fitness"], data["world_note"], tuple(data["warnings"]))

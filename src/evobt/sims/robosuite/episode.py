@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 from evobt.engine.build import build_tree
 from evobt.engine.episode import run_episode
+from evobt.engine.nodes import Behavior
 from evobt.genome.tokens import Tree, tree_length
 from evobt.rng import RandomStream
 from evobt.sims.mujoco.behaviors import make_behavior
@@ -37,13 +38,20 @@ def environment(layout: list[int]) -> PaperMapEnv:
 
 
 def play(tree: Tree, layout: list[int], faults: str, stream: RandomStream,
-         observer: Observer | None = None) -> tuple[RobosuiteWorld, int]:
-    """Run ``tree`` once on a fresh reset of the layout's environment; the world and the ticks used."""
+         observer: Observer | None = None,
+         wrap_leaf: Callable[[Behavior], Behavior] | None = None) -> tuple[RobosuiteWorld, int]:
+    """Run ``tree`` once on a fresh reset of the layout's environment; the world and the ticks used
+    (``wrap_leaf`` wraps each leaf's behavior as it is built: a trace watches them so)."""
     w = RobosuiteWorld(environment(layout), FAULT_LEVELS[faults], stream)
     if observer is not None:
         w.observer = lambda label: observer(w, label)
         observer(w, "start")
-    root = build_tree(tree, lambda token: make_behavior(token, w, skills))
+
+    def leaf(token: str) -> Behavior:
+        behavior = make_behavior(token, w, skills)
+        return behavior if wrap_leaf is None else wrap_leaf(behavior)
+
+    root = build_tree(tree, leaf)
     ticks = run_episode(root, LIMITS)
     if observer is not None:
         observer(w, "done" if w.task_done() else "end")

@@ -7,6 +7,8 @@ protocol stays clean. Requests (``op``):
 - ``episode``: ``tree`` (tokens), ``scenario``, ``faults``, ``delta``, ``state`` (the
   episode's random stream): the episode's outcome (:class:`.episode.Played`);
 - ``filmstrip``: the same fields and ``path``: the episode played, its key frames saved;
+- ``trace``: ``tree``, ``scenario``, ``faults``, ``seed``, ``episode``: episode ``episode``
+  of ``seed`` tick by tick (:func:`evobt.sims.physics_trace.trace_physics`), as plain data;
 - ``lift``: ``seed``: robosuite's own ``Lift`` task picked by Tiago's skills, with
   ``Lift``'s success and grasp checks (:mod:`.lift`);
 - ``drive``: ``mend``: how the base answers its commands (:mod:`.drive`);
@@ -55,6 +57,18 @@ def handle(request: dict[str, Any]) -> dict[str, Any]:
         if film is not None:
             film.save(request["path"])
         return played.as_dict()
+    if op == "trace":
+        from evobt.evaluate.trace_record import trace_to_data
+        from evobt.sims.physics_trace import trace_physics
+        from evobt.sims.robosuite.episode import play
+
+        faults = str(request["faults"])
+        trace = trace_physics(tuple(request["tree"]), int(request["scenario"]), faults, int(request["seed"]),
+                              int(request["episode"]),
+                              lambda tree, layout, stream, observe, wrap: play(tree, layout, faults, stream,
+                                                                               observe, wrap),
+                              "robosuite")
+        return trace_to_data(trace)
     if op == "drive":
         from evobt.sims.robosuite.drive import drive_check
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from evobt.evaluate.trace_record import EpisodeTrace, trace_from_data
 from evobt.genome.tokens import Tree
 from evobt.rng import RandomStream
 from evobt.sims.mujoco.task import MujocoTask
@@ -29,6 +30,14 @@ def play_episode(tree: Tree, scenario: int, faults: str, delta: float, stream: R
     if film is None:
         return shared_link().request(op="episode", **fields)
     return shared_link().request(op="filmstrip", path=film, **fields)
+
+
+def trace_robosuite(tree: Tree, scenario: int, faults: str, seed: int, episode: int) -> EpisodeTrace:
+    """Episode ``episode`` of ``seed`` in robosuite, tick by tick (``evobt trace --sim robosuite``):
+    episode ``k`` of ``evobt transfer --sim robosuite``'s."""
+    data = shared_link().request(op="trace", tree=list(tree), scenario=scenario, faults=faults, seed=seed,
+                                 episode=episode)
+    return trace_from_data(data)
 
 
 class RobosuiteTask(MujocoTask):

@@ -22,10 +22,18 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from evobt.sims.mujoco.clock import CONTROL_DT
+
 TORSO_M = 0.35
 """The lift raised fully: the right hand reaches a cube on a 0.84 m table from above."""
 BASE_SPEED_MS = 1.0
 BASE_TURN_RADS = 1.5
+BASE_ACCEL_MS2 = 0.5
+BASE_TURN_ACCEL_RADS2 = 1.0
+"""How fast the base's commanded velocities may change. robosuite's base actuators reach a
+new velocity within a physics step; at that acceleration a turn started with a cube in
+the gripper shakes it out of the pads' friction hold, so commands are ramped as a real
+base's drive limits them."""
 ARM_STEP_M = 0.05
 ARM_STEP_RAD = 0.5
 LIDAR_HEIGHT_M = 0.81
@@ -73,6 +81,8 @@ class Tiago:
         self.torso = TORSO_M
         self.head = np.array([0.0, 0.0])
         self.grip = -1.0
+        self.base_velocity = (0.0, 0.0, 0.0)
+        """The base's command of the last period (forward, left, turn), which the next ramps from."""
         self.hand_goal: tuple[np.ndarray, np.ndarray] | None = None
         """Where the right hand is held, in the base's frame (position, rotation): the arm
         servos to it every period, so it moves with the base and a loaded arm does not sag."""
@@ -96,13 +106,15 @@ class Tiago:
 
     def step(self, base: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
         """One control period: the base moves (forward, left, turn rate, in its current
-        frame, m/s and rad/s) as told, the right hand servos to :attr:`hand_goal`."""
+        frame, m/s and rad/s) as told, reached at the ramp's rates (:data:`BASE_ACCEL_MS2`),
+        the right hand servos to :attr:`hand_goal`."""
+        self.base_velocity = ramped(self.base_velocity, base)
         parts: dict[str, np.ndarray] = {
             "torso": np.array([self.torso]),
             "head": self.head.copy(),
             "right_gripper": np.array([self.grip]),
             "left_gripper": np.array([-1.0]),
-            "base": self.base_command(*base),
+            "base": self.base_command(*self.base_velocity),
         }
         if self.hand_goal is not None:
             parts["right"] = self.arm_towards(*self.hand_goal)
@@ -201,6 +213,13 @@ class Tiago:
         start = position + CAMERA_CLEARANCE_M * ray / np.linalg.norm(ray)  # out of the head's own shape
         mujoco.mj_ray(self.sim.model._model, self.sim.data._data, start, ray, IN_VIEW, 1, -1, hit)
         return int(hit[0]) in geoms
+
+
+def ramped(current: tuple[float, float, float], wanted: tuple[float, float, float]) -> tuple[float, float, float]:
+    """The base's next command: ``wanted``, or as near it as a period's ramp allows."""
+    limits = (BASE_ACCEL_MS2 * CONTROL_DT, BASE_ACCEL_MS2 * CONTROL_DT, BASE_TURN_ACCEL_RADS2 * CONTROL_DT)
+    return tuple(now + float(np.clip(goal - now, -limit, limit))  # type: ignore[return-value]
+                 for now, goal, limit in zip(current, wanted, limits, strict=True))
 
 
 def rotation_vector(matrix: np.ndarray) -> np.ndarray:
