@@ -14,8 +14,8 @@ import sys
 import pytest
 
 from evobt.errors import EvobtError
-from evobt.rng import RandomStream
 from evobt.export.trace_text import render_trace
+from evobt.rng import RandomStream
 from evobt.sims.mujoco.clock import CONTROL_DT
 from evobt.sims.robosuite.link import PYTHON_VARIABLE, Link, interpreter, shared_link
 from evobt.sims.robosuite.task import trace_robosuite

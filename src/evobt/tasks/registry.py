@@ -88,11 +88,17 @@ def scenario_options(scenario: int | None, delta: float | None) -> dict[str, Any
     return options
 
 
+_PASSED_CHECK: set[tuple[str, str]] = set()
+"""The user's tasks (name, options) that passed their check in this process: a run loads
+its tasks more than once, and a detailed task's check plays hundreds of its episodes."""
+
+
 def load_task(spec: str, *, check: bool = True, **options: Any) -> Task:
     """The task named ``spec``; ``options`` go to built-in task constructors.
 
     A user's task (``package.module:NAME``) is checked with :func:`evobt.check_task`
-    unless ``check`` is false; its problems make one :class:`EvobtError`.
+    unless ``check`` is false or it passed once in this process; its problems make one
+    :class:`EvobtError`.
     """
     if not isinstance(spec, str):
         raise EvobtError(f"a task is named by a string such as 'package.module:NAME', not {spec!r}")
@@ -113,12 +119,14 @@ def load_task(spec: str, *, check: bool = True, **options: Any) -> Task:
         task = target
     if not any(hasattr(task, attribute) for attribute in ("vocabulary", "pools", "fault_levels", "score_episode")):
         raise EvobtError(f"{spec!r} is not a task: a {type(task).__name__} without the Task protocol's attributes")
-    if check and spec not in BUILT_IN:
+    checked_as = (spec, repr(sorted(options.items())))
+    if check and spec not in BUILT_IN and checked_as not in _PASSED_CHECK:
         from evobt.tasks.check import check_task  # the checker runs learning machinery that imports this module
 
         problems = check_task(task)
         if problems:
             raise EvobtError(check_problems_message(spec, problems))
+        _PASSED_CHECK.add(checked_as)
     if not isinstance(task, Task):
         raise EvobtError(f"{spec!r} is not a task: it lacks the Task protocol's attributes")
     return task

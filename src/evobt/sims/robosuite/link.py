@@ -11,12 +11,18 @@ when its stdin closes, and at exit evobt closes it.
 
 The interpreter is ``$EVOBT_ROBOSUITE_PYTHON`` if set, else ``.venv-robosuite/bin/python``
 beside the environment evobt runs in.
+
+A task of your own runs there too: :func:`play_in_robosuite` has the child score an episode
+with a task class of yours (``module:NAME``, made once per child), so a detailed task in
+robosuite is a task in the main interpreter whose ``score_episode`` calls it
+(docs/tasks.md, "A detailed task in robosuite").
 """
 
 from __future__ import annotations
 
 import atexit
 import hashlib
+import importlib.util
 import json
 import os
 import subprocess
@@ -27,6 +33,9 @@ from pathlib import Path
 from typing import Any
 
 from evobt.errors import EvobtError
+from evobt.genome.tokens import Tree
+from evobt.rng import RandomStream
+from evobt.tasks.base import EpisodeOutcome
 
 PYTHON_VARIABLE = "EVOBT_ROBOSUITE_PYTHON"
 VENV_NAME = ".venv-robosuite"
@@ -132,3 +141,30 @@ def close_shared_link() -> None:
 
 
 atexit.register(close_shared_link)
+
+
+def _module_root(module: str) -> str:
+    """The folder that ``module`` is imported from here, for the child's path (found without
+    running the module, which imports robosuite)."""
+    try:
+        spec = importlib.util.find_spec(module)
+    except (ImportError, ValueError) as exc:
+        raise EvobtError(f"cannot find module {module!r}: {' '.join(str(exc).split())}") from None
+    if spec is None or spec.origin is None:
+        raise EvobtError(f"cannot find module {module!r} (robosuite's interpreter imports it from its file)")
+    root = Path(spec.origin).resolve().parent
+    for _ in range(module.count(".") + (Path(spec.origin).name == "__init__.py")):
+        root = root.parent
+    return str(root)
+
+
+def play_in_robosuite(task: str, tree: Tree, faults: str, stream: RandomStream) -> EpisodeOutcome:
+    """One episode of ``tree`` scored in robosuite's interpreter by ``task`` (``module:NAME``,
+    a task class of your own, or a task, made there once), drawing from ``stream``."""
+    module, _, name = task.partition(":")
+    if not module or not name:
+        raise EvobtError(f"a robosuite task is named 'module:NAME', not {task!r}")
+    played = shared_link().request(op="task_episode", task=task, path=_module_root(module), tree=list(tree),
+                                   faults=faults, state=stream.state)
+    return EpisodeOutcome(float(played["fitness"]), bool(played["completed"]), float(played["time"]),
+                          int(played["ticks"]))

@@ -11,6 +11,9 @@ protocol stays clean. Requests (``op``):
   of ``seed`` tick by tick (:func:`evobt.sims.physics_trace.trace_physics`), as plain data;
 - ``lift``: ``seed``: robosuite's own ``Lift`` task picked by Tiago's skills, with
   ``Lift``'s success and grasp checks (:mod:`.lift`);
+- ``task_episode``: ``task`` (``module:NAME``, a task of the user's, made once and kept),
+  ``path`` (the folder it is imported from), ``tree``, ``faults``, ``state``: the task's
+  own ``score_episode`` (fitness, completed, time, ticks);
 - ``drive``: ``mend``: how the base answers its commands (:mod:`.drive`);
 - ``ping``: versions.
 
@@ -31,6 +34,19 @@ def _protocol_stdout() -> TextIO:
     os.dup2(2, 1)
     sys.stdout = sys.stderr
     return answers
+
+
+_USER_TASKS: dict[str, Any] = {}
+
+
+def _user_task(name: str, path: str) -> Any:
+    if name not in _USER_TASKS:
+        from evobt.tasks.registry import load_task
+
+        if path not in sys.path:
+            sys.path.insert(0, path)
+        _USER_TASKS[name] = load_task(name, check=False)
+    return _USER_TASKS[name]
 
 
 def handle(request: dict[str, Any]) -> dict[str, Any]:
@@ -69,6 +85,14 @@ def handle(request: dict[str, Any]) -> dict[str, Any]:
                                                                                observe, wrap),
                               "robosuite")
         return trace_to_data(trace)
+    if op == "task_episode":
+        from evobt.rng import RandomStream
+
+        task = _user_task(str(request["task"]), str(request["path"]))
+        stream = RandomStream(int(request["state"]))
+        outcome = task.score_episode(tuple(request["tree"]), str(request["faults"]), stream)
+        return {"fitness": outcome.fitness, "completed": outcome.completed, "time": outcome.time,
+                "ticks": outcome.ticks}
     if op == "drive":
         from evobt.sims.robosuite.drive import drive_check
 
