@@ -7,6 +7,7 @@ detailed figures come from ``evobt transfer --sim robosuite`` (docs/transfer.md)
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -17,7 +18,9 @@ from evobt.errors import EvobtError
 from evobt.export.trace_text import render_trace
 from evobt.rng import RandomStream
 from evobt.sims.mujoco.clock import CONTROL_DT
+from evobt.sims.mujoco.goal import GOAL_TOLERANCE_M
 from evobt.sims.robosuite.link import PYTHON_VARIABLE, Link, interpreter, shared_link
+from evobt.sims.robosuite.spots import SPOT_OFFSETS_M, free_spot
 from evobt.sims.robosuite.task import trace_robosuite
 from evobt.sims.robosuite.tiago import BASE_ACCEL_MS2, BASE_TURN_ACCEL_RADS2, ramped
 from evobt.tasks import load_task
@@ -75,6 +78,15 @@ def test_the_base_command_is_ramped_as_a_drive_limits_it() -> None:
     assert ramped((0.0, 0.0, 0.0), (0.3, -0.2, 0.8)) == pytest.approx((step, -step, turn_step))
     assert ramped((0.3, 0.0, 0.8), (0.3, 0.0, 0.0)) == pytest.approx((0.3, 0.0, 0.8 - turn_step))
     assert ramped((0.3, 0.0, 0.1), (0.31, 0.0, 0.0)) == pytest.approx((0.31, 0.0, 0.0))  # near: reached
+
+
+def test_a_place_sets_its_cube_beside_the_cubes_seen_at_the_goal() -> None:
+    goal = (0.55, -0.22)
+    assert free_spot(goal, []) == goal
+    beside = free_spot(goal, [goal])
+    assert math.dist(beside, goal) == pytest.approx(0.07) and math.dist(beside, goal) < GOAL_TOLERANCE_M
+    taken = [(goal[0] + dx, goal[1] + dy) for dx, dy in SPOT_OFFSETS_M]
+    assert free_spot(goal, taken) == goal  # nowhere free: the aim, as the skill had it
 
 
 def test_a_request_that_fails_is_one_line_and_the_child_serves_on() -> None:

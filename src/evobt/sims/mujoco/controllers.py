@@ -356,7 +356,7 @@ def place_spot(
     return None if best is None else (best[1], best[2])
 
 
-def _partly_seen(world: MujocoWorld, cube: int, centre: np.ndarray) -> bool:
+def partly_seen(world: MujocoWorld, cube: int, centre: np.ndarray) -> bool:
     """Whether the head camera sees any of the top of ``cube`` (centred at ``centre``): the
     held cube hides the centre of a cube set down just beyond it, not the whole of it."""
     inset = 0.7 * CUBE_HALF_M
@@ -374,7 +374,7 @@ def _make_room(world: MujocoWorld, cube: int) -> Controller:
     others = []
     for k in range(len(world.cubes)):
         position = world.cube_position(k)
-        if k != cube and _partly_seen(world, k, position):
+        if k != cube and partly_seen(world, k, position):
             others.append((float(position[0]), float(position[1])))
     spot = place_spot((x, y), (float(held[0]), float(held[1])), others, _goal_as_seen(world, held))
     if spot is None:

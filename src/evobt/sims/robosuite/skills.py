@@ -29,10 +29,12 @@ from evobt.sims.mujoco.controllers import (
     head_to,
     localise,
     navigate,
+    partly_seen,
     periods,
 )
 from evobt.sims.mujoco.robot import ArmPose
 from evobt.sims.mujoco.scene import CUBE_HALF_M, TABLE_TOP_M
+from evobt.sims.robosuite.spots import free_spot
 from evobt.sims.robosuite.tiago import ARM_POSES, FIXED_SHAPES, HAND_DOWN, rotate
 from evobt.sims.robosuite.world import RobosuiteWorld
 from evobt.tasks.pickplace import world as spec
@@ -159,8 +161,8 @@ def _surface_below(w: RobosuiteWorld, cube: int) -> float:
 
 def place(w: RobosuiteWorld, jam: bool) -> Controller:
     """Line the held cube up with the goal as the robot believes it lies (or keep it where it
-    is, away from the goal), lower it onto the surface below, open, rise, step back. A jam
-    (the fault level's) keeps the gripper shut."""
+    is, away from the goal), beside the cubes the head camera sees there, lower it onto the
+    surface below, open, rise, step back. A jam (the fault level's) keeps the gripper shut."""
     cube = w.held_cube()
     if cube is None or not w.head_down():
         yield
@@ -175,6 +177,9 @@ def place(w: RobosuiteWorld, jam: bool) -> Controller:
     goal = rotate(gx - ex, gy - ey, -eyaw)
     cube_local = w.tiago.in_base_frame(w.cube_position(cube))
     aim = goal if math.dist(goal, cube_local[:2]) < GOAL_IN_VIEW_M else (float(cube_local[0]), float(cube_local[1]))
+    seen = [w.tiago.in_base_frame(w.cube_position(k)) for k in w.cubes
+            if k != cube and partly_seen(w, k, w.cube_position(k))]  # type: ignore[arg-type]
+    aim = free_spot(aim, [(float(p[0]), float(p[1])) for p in seen])
     shift = (aim[0] - cube_local[0], aim[1] - cube_local[1])
     yield from _shift_by(w, *shift)
     yield from _hand_path(w, (hand[0], hand[1], hand[2] - drop + 0.004))
