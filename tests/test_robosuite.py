@@ -6,6 +6,8 @@ detailed figures come from ``evobt transfer --sim robosuite`` (docs/transfer.md)
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import math
 import os
@@ -14,6 +16,7 @@ import sys
 
 import pytest
 
+from evobt.cli import main
 from evobt.errors import EvobtError
 from evobt.export.trace_text import render_trace
 from evobt.rng import RandomStream
@@ -118,10 +121,10 @@ def test_a_missing_interpreter_is_a_one_line_error(monkeypatch: pytest.MonkeyPat
 
 
 def test_transfer_reports_robosuite_beside_the_state_machine() -> None:
-    done = subprocess.run([sys.executable, "-m", "evobt", "transfer", "--sim", "robosuite", "--episodes", "1",
-                           "--json", "up"], capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
-    report = json.loads(done.stdout)
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):  # in this process: its robosuite child is started already
+        assert main(["transfer", "--sim", "robosuite", "--episodes", "1", "--json", "up"]) == 0
+    report = json.loads(printed.getvalue())
     assert set(report) == {"robosuite", "state_machine", "episodes"}
     assert report["robosuite"]["success_rate"] == report["state_machine"]["success_rate"] == 0.0
     assert set(report["robosuite"]) == set(report["state_machine"])

@@ -8,8 +8,8 @@ import json
 import re
 import shlex
 import shutil
-import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -17,6 +17,7 @@ import pytest
 from evobt.errors import EvobtError
 from evobt.rng import RandomStream
 from evobt.sims.robosuite.link import play_in_robosuite
+from support import run_cli
 
 pytestmark = pytest.mark.xdist_group("robosuite")
 
@@ -31,20 +32,31 @@ def _commands() -> list[list[str]]:
     return [shlex.split(line) for line in block.group(1).splitlines() if line.startswith("evobt ")]
 
 
-def test_the_docs_lift_task_learns_in_its_model_and_is_confirmed_in_robosuite(tmp_path: Path) -> None:
+@pytest.fixture
+def lift_folder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
+    """A folder holding only the example's two files, as the current folder and on the path."""
     for name in ("lift_task.py", "lift_scene.py"):
         shutil.copy(EXAMPLE / name, tmp_path / name)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    yield tmp_path
+    sys.modules.pop("lift_task", None)
+
+
+def test_the_docs_lift_task_learns_in_its_model_and_is_confirmed_in_robosuite(lift_folder: Path) -> None:
     evaluate, learn = _commands()
     assert evaluate[:4] == ["evobt", "evaluate", "--task", "lift_task:LiftInRobosuite"]  # checked by the learn too
-    learned = subprocess.run([sys.executable, "-m", "evobt", *learn[1:]], cwd=tmp_path, capture_output=True,
-                             text=True, timeout=300)
-    assert learned.returncode == 0, learned.stderr
-    final = json.loads((tmp_path / "runs" / "lift" / "final.json").read_text())
+    code, err = run_cli(*learn[1:])  # in this process, so the robosuite task is checked once for both runs
+    assert code == 0, err
+    final = json.loads((lift_folder / "runs" / "lift" / "final.json").read_text())
     confirmed = final["confirmed_in"]
     assert confirmed["task"] == "lift_task:LiftInRobosuite"
     assert set(confirmed["levels"]) == {"deterministic", "slippery"}
     assert confirmed["levels"]["deterministic"]["detailed"]["episodes"] == 4
     assert confirmed["levels"]["deterministic"]["detailed"]["success_rate"] == 1.0
+    code, err = run_cli(*learn[1:-1], "runs/lift-ray", "--workers", "2", "--executor", "ray")
+    assert code == 0, err  # robosuite's episodes on two Ray workers, a robosuite child each
+    assert json.loads((lift_folder / "runs" / "lift-ray" / "final.json").read_text()) == final
 
 
 def test_a_robosuite_task_that_cannot_be_found_is_a_one_line_error() -> None:
