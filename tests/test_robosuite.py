@@ -13,6 +13,8 @@ import math
 import os
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 
@@ -108,6 +110,30 @@ def test_a_child_that_dies_is_reported_not_hung_on() -> None:
     with pytest.raises(EvobtError, match="robosuite's process ended"):
         link.request(op="ping")
     link.close()
+
+
+def _running(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0]
+    except FileNotFoundError:
+        return False
+    return state != "Z"
+
+
+def test_a_child_ends_soon_after_its_evobt_process_is_killed_mid_episode() -> None:
+    script = ("from evobt.sims.robosuite.link import Link\n"
+              "link = Link()\nprint(link.process.pid, flush=True)\n"
+              "link.request(op='episode', tree=['s(', 'up', 'down', ')'], scenario=1, faults='deterministic', state=1)\n")
+    parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    assert parent.stdout is not None
+    child = int(parent.stdout.readline())
+    time.sleep(2.0)  # the episode's request is on its way or under way
+    parent.kill()
+    parent.wait()
+    deadline = time.monotonic() + 10.0
+    while _running(child) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not _running(child)
 
 
 def test_a_missing_interpreter_is_a_one_line_error(monkeypatch: pytest.MonkeyPatch, tmp_path) -> None:

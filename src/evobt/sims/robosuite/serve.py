@@ -25,6 +25,8 @@ from __future__ import annotations
 import json
 import os
 import sys
+import threading
+import time
 from typing import Any, TextIO
 
 
@@ -104,7 +106,16 @@ def handle(request: dict[str, Any]) -> dict[str, Any]:
     raise ValueError(f"unknown request {op!r}")
 
 
+def _end_with_parent(parent: int, every_s: float = 1.0) -> None:
+    """Exit once the evobt process that started this one is gone (killed, it closes no pipe
+    until the episode under way ends, which may be minutes of physics)."""
+    while os.getppid() == parent:
+        time.sleep(every_s)
+    os._exit(0)
+
+
 def main() -> None:
+    threading.Thread(target=_end_with_parent, args=(os.getppid(),), daemon=True).start()
     answers = _protocol_stdout()
     for line in sys.stdin:
         try:
