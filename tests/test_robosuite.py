@@ -123,7 +123,8 @@ def _running(pid: int) -> bool:
 def test_a_child_ends_soon_after_its_evobt_process_is_killed_mid_episode() -> None:
     script = ("from evobt.sims.robosuite.link import Link\n"
               "link = Link()\nprint(link.process.pid, flush=True)\n"
-              "link.request(op='episode', tree=['s(', 'up', 'down', ')'], scenario=1, faults='deterministic', state=1)\n")
+              "link.request(op='episode', tree=['s(', 'up', 'down', ')'], scenario=1,"
+              " faults='deterministic', state=1)\n")  # a tree that runs to its 400th tick
     parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
     assert parent.stdout is not None
     child = int(parent.stdout.readline())
