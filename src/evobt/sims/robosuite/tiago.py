@@ -104,11 +104,12 @@ class Tiago:
 
     # ----- commands -----
 
-    def step(self, base: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
+    def step(self, base: tuple[float, float, float] = (0.0, 0.0, 0.0), ramp: bool = True) -> None:
         """One control period: the base moves (forward, left, turn rate, in its current
         frame, m/s and rad/s) as told, reached at the ramp's rates (:data:`BASE_ACCEL_MS2`),
-        the right hand servos to :attr:`hand_goal`."""
-        self.base_velocity = ramped(self.base_velocity, base)
+        the right hand servos to :attr:`hand_goal`. ``ramp=False`` sends the command as it
+        is (to measure the base's own answer)."""
+        self.base_velocity = ramped(self.base_velocity, base) if ramp else base
         parts: dict[str, np.ndarray] = {
             "torso": np.array([self.torso]),
             "head": self.head.copy(),
