@@ -8,8 +8,9 @@ conditions are robosuite's own checks. At 'slippery' a grasp or a lift lets go a
 model's rate (the gripper opens): the stream draws it, physics does the rest.
 """
 import numpy as np
-from lift_task import Leaf, LiftTask, lift_fitness
+from lift_task import LiftTask, lift_fitness
 
+from evobt.engine import Condition, InstantAction
 from evobt.sims.robosuite.load import import_robosuite
 from evobt.tasks import EpisodeOutcome
 
@@ -120,7 +121,7 @@ class LiftScene(LiftTask):
 
     def make_behavior(self, token, scene):
         answers = {"hand_above_cube?": scene.above, "cube_grasped?": scene.grasped, "cube_lifted?": scene.lifted}
-        return Leaf(answers.get(token) or getattr(scene, token))
+        return Condition(answers[token]) if token in answers else InstantAction(getattr(scene, token))
 
     def outcome(self, scene, tree, ticks):
         lifted = scene.lifted() and scene.grasped()

@@ -4,7 +4,7 @@
 `LiftTask` is the cheap model that evobt learns in; `LiftInRobosuite` is the same task
 played in robosuite's own Lift scene (lift_scene.py, run in robosuite's interpreter).
 """
-from evobt.engine import Status
+from evobt.engine import Condition, InstantAction
 from evobt.genome import Vocabulary, tree_length
 from evobt.sims.robosuite.link import play_in_robosuite
 from evobt.tasks import EpisodeOutcome, Pool, SimulatorTask
@@ -66,19 +66,6 @@ class Bench:
         return True
 
 
-class Leaf:
-    """A leaf that finishes in one tick: SUCCESS when `answer()` is true, else FAILURE."""
-
-    def __init__(self, answer):
-        self.answer = answer
-
-    def initialise(self):
-        pass
-
-    def update(self):
-        return Status.SUCCESS if self.answer() else Status.FAILURE
-
-
 class LiftTask(SimulatorTask):
     name = "lift"
     vocabulary = VOCABULARY
@@ -94,7 +81,7 @@ class LiftTask(SimulatorTask):
         answers = {"hand_above_cube?": lambda: bench.hand == "above",
                    "cube_grasped?": lambda: bench.cube in ("held", "lifted"),
                    "cube_lifted?": lambda: bench.cube == "lifted"}
-        return Leaf(answers.get(token) or getattr(bench, token))
+        return Condition(answers[token]) if token in answers else InstantAction(getattr(bench, token))
 
     def outcome(self, bench, tree, ticks):
         lifted = bench.cube == "lifted"
