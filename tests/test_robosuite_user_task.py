@@ -57,9 +57,7 @@ def test_the_docs_lift_task_learns_in_its_model_and_is_confirmed_in_robosuite(li
     code, err = run_cli(*learn[1:-1], "runs/lift-2", "--workers", "2")
     assert code == 0, err  # robosuite's episodes on two worker processes, a robosuite child each
     on_two = json.loads((lift_folder / "runs" / "lift-2" / "final.json").read_text())
-    assert on_two["confirmed_in"]["holds"] and set(on_two["confirmed_in"]["levels"]) == set(confirmed["levels"])
-    if on_two != final:  # a known fault, not yet found: seen once (on Ray), the runs confirmed different trees
-        pytest.xfail(f"on two workers the run reported {on_two['text']!r}, in one process {final['text']!r}")
+    assert on_two == final  # the same tree and figures, whatever the number of workers
 
 
 def test_a_robosuite_task_that_cannot_be_found_is_a_one_line_error() -> None:

@@ -116,7 +116,8 @@ class LiftScene(LiftTask):
         if LiftScene.env is None:
             LiftScene.env = robosuite.make("Lift", robots="Panda", has_renderer=False, has_offscreen_renderer=False,
                                            use_camera_obs=False, ignore_done=True, hard_reset=False,
-                                           control_freq=CONTROL_HZ, initialization_noise=None)
+                                           control_freq=CONTROL_HZ, initialization_noise=None,
+                                           seed=0)  # Lift draws its cube's size from this: one size
         return Scene(LiftScene.env, slip, stream)
 
     def make_behavior(self, token, scene):
