@@ -19,7 +19,7 @@ $(RS_STAMP): requirements/robosuite.txt
 	touch $(RS_STAMP)
 
 $(STAMP): pyproject.toml setup.py src/evobt/fast/_pickplace.c src/evobt/fast/_variation.c src/evobt/engine/_tick.c \
-		src/evobt/sims/mujoco/_raycast.c
+		src/evobt/sims/mujoco/_raycast.c src/evobt/tasks/fitted/_machine.c
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[all]'

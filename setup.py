@@ -23,6 +23,7 @@ EXTENSIONS = {
     "evobt.fast._pickplace": "src/evobt/fast/_pickplace.c",
     "evobt.fast._variation": "src/evobt/fast/_variation.c",
     "evobt.engine._tick": "src/evobt/engine/_tick.c",
+    "evobt.tasks.fitted._machine": "src/evobt/tasks/fitted/_machine.c",
     "evobt.sims.mujoco._raycast": "src/evobt/sims/mujoco/_raycast.c",
 }
 

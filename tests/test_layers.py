@@ -31,6 +31,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("sims",),
     ("evobt",),
     ("learn",),
+    ("fitting",),
     ("experiments",),
     ("view",),
     ("bench",),

@@ -29,6 +29,7 @@ COMMANDS = {
     "import": "read a BehaviorTree.CPP XML tree",
     "show": "print a tree as an indented tree",
     "transfer": "run a tree in a physics simulator and compare with the state machine",
+    "model": "fit a task's cheap model from its detailed episodes, and check it",
     "view": "see runs, trees and episodes in a browser",
     "report": "write the pages of runs and experiments as one HTML file",
 }

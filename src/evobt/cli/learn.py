@@ -58,6 +58,16 @@ def register(commands: argparse._SubParsersAction) -> None:
         help="most episodes per candidate and level in the --confirm task, fewer once its "
              "95%% interval decides (default 60)",
     )
+    parser.add_argument(
+        "--via-model", action="store_true",
+        help="learn for a detailed task (--task mujoco) without its hand-written state machine: fit a model from "
+        "its episodes, learn in it, play the learned tree in the detailed task, fit again, until a tree holds "
+        "(docs/model.md)",
+    )
+    parser.add_argument(
+        "--model-budget", type=whole_number(40, 1_000_000), metavar="N",
+        help="with --via-model: most detailed episodes in all (default 1000)",
+    )
     add_worker_options(parser, "the run's episodes")
     parser.add_argument(
         "--preset",
@@ -97,6 +107,10 @@ def run(args: argparse.Namespace) -> int:
     if args.confirm_in_episodes is not None:
         given["confirm_in_episodes"] = args.confirm_in_episodes
     execution = worker_values(args)
+    if args.via_model or (args.resume is not None and is_via_model_folder(args.resume)):
+        return run_via_model(args, given)
+    if args.model_budget is not None:
+        raise EvobtError("--model-budget goes with --via-model")
     if args.resume is not None:
         if given or args.config or args.out or args.init:
             raise EvobtError(
@@ -129,4 +143,31 @@ def run(args: argparse.Namespace) -> int:
             print(f"best fitness {estimate}: {result.best_text}")
         print(f"run folder: {result.folder}")
     sys.stdout.flush()
+    return 0
+
+
+def is_via_model_folder(path: Path) -> bool:
+    return (Path(path) / "via_model.json").exists()
+
+
+def run_via_model(args: argparse.Namespace, given: dict[str, object]) -> int:
+    """``--via-model``: the fit, learn and confirm loop of :mod:`evobt.fitting.loop`."""
+    from evobt.fitting.loop import via_model, via_model_config, via_model_config_of
+
+    if args.resume is not None:
+        if given or args.config or args.out or args.init:
+            raise EvobtError("--resume continues a --via-model run as configured; give no other run options")
+        config, out = via_model_config_of(args.resume), args.resume
+    else:
+        if args.config or args.init or args.confirm or args.confirm_in_episodes:
+            raise EvobtError("--via-model takes no --config, --init or --confirm: it confirms in its --task itself")
+        name = f"via-model-{args.task or 'pickplace'}-{args.faults or 'default'}-{args.seed or 0}"
+        out = args.out or Path("runs") / name
+        config = via_model_config(given, args.workers, args.model_budget)
+    result = via_model(config, out, quiet=args.quiet)
+    if not args.quiet:
+        verdict = "holds" if result.holds else "does not hold"
+        print(f"{result.tree}: success {result.detailed_success:.2f} in {config.task!r} ({verdict}), "
+              f"{len(result.rounds)} round(s), {result.detailed_episodes} detailed episodes, {result.wall_s:.0f} s")
+        print(f"run folder: {result.folder}")
     return 0

@@ -1,6 +1,6 @@
 """Finding a task by name: ``pickplace``, ``bricks``, ``bricks-clutter``, ``microwave``, ``courier``, the chores
 (``dishes``, ``restock``, ``assembly``, ``assembly-3`` to ``assembly-9``), ``mujoco``, ``robosuite``, or
-``package.module:NAME`` of a user.
+``package.module:NAME`` of a user, or ``model:PATH``, a model fitted by ``evobt model fit``.
 
 ``NAME`` may be a Task object, a Task class, or a function returning a Task; it is
 called with the options given (a scenario, say), or with none. A user's task is checked
@@ -88,6 +88,21 @@ def scenario_options(scenario: int | None, delta: float | None) -> dict[str, Any
     return options
 
 
+MODEL_PREFIX = "model:"
+
+
+def _fitted(spec: str, options: dict[str, Any]) -> Task:
+    """A fitted model's file as a task: its scenario and faults are those it was fitted at."""
+    from evobt.tasks.fitted.task import FittedTask  # only runs that play a model read one
+
+    if options:
+        raise EvobtError(f"task {spec!r} takes no {' or '.join(options)}: a model keeps those it was fitted with")
+    path = spec[len(MODEL_PREFIX):]
+    if not path:
+        raise EvobtError("a model task is named 'model:PATH', the file 'evobt model fit' wrote")
+    return FittedTask.from_file(path)
+
+
 _PASSED_CHECK: set[tuple[str, str]] = set()
 """The user's tasks (name, options) that passed their check in this process: a run loads
 its tasks more than once, and a detailed task's check plays hundreds of its episodes."""
@@ -102,6 +117,8 @@ def load_task(spec: str, *, check: bool = True, **options: Any) -> Task:
     """
     if not isinstance(spec, str):
         raise EvobtError(f"a task is named by a string such as 'package.module:NAME', not {spec!r}")
+    if spec.startswith(MODEL_PREFIX):
+        return _fitted(spec, options)
     target = _import(BUILT_IN.get(spec, spec))
     if isinstance(target, type) or callable(target) and not isinstance(target, Task):
         refused = [name for name in options if not _takes(target, name)]

@@ -22,9 +22,13 @@ from collections.abc import Mapping
 from evobt.engine.nodes import Behavior
 from evobt.genome.tokens import Tree, tree_length
 from evobt.rng import RandomStream
-from evobt.sims.mujoco.episode import play_mujoco
+from evobt.sims.mujoco.abstract import record_mujoco
+from evobt.sims.mujoco.episode import LIMITS, play_mujoco
 from evobt.sims.mujoco.fitness import episode_cost
 from evobt.tasks.base import EpisodeOutcome, Pool
+from evobt.tasks.fitted.model import TaskShape
+from evobt.tasks.fitted.record import EpisodeLog
+from evobt.tasks.pickplace.abstract import task_shape
 from evobt.tasks.pickplace.behaviors import VOCABULARY
 from evobt.tasks.pickplace.episode import cube_layouts
 from evobt.tasks.pickplace.faults import FAULT_LEVELS, FaultLevel
@@ -79,6 +83,14 @@ class MujocoTask:
             time += world.time
             ticks += used
         return EpisodeOutcome(fitness, completed, time / len(layouts), ticks)
+
+    # ----- what a fitted model reads (evobt model fit --task mujoco) -----
+
+    def model_shape(self, faults: str) -> TaskShape:
+        return task_shape(self, faults, LIMITS)
+
+    def record_episode(self, tree: Tree, faults: str, stream: RandomStream) -> EpisodeLog:
+        return record_mujoco(tree, cube_layouts(self.scenario), self.fault_levels[faults], self.delta, stream)
 
     # ----- what the planner watches: the state machine, whose preconditions and effects are the same -----
 

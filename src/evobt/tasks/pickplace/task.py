@@ -4,11 +4,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+from evobt.engine.episode import EpisodeLimits
 from evobt.engine.nodes import Behavior
 from evobt.genome.tokens import Tree
 from evobt.rng import RandomStream
 from evobt.tasks.base import EpisodeOutcome, Pool
+from evobt.tasks.fitted.model import TaskShape
+from evobt.tasks.fitted.record import EpisodeLog
 from evobt.tasks.pickplace import episode
+from evobt.tasks.pickplace.abstract import record_state_machine, task_shape
 from evobt.tasks.pickplace.behaviors import VOCABULARY, make_behavior
 from evobt.tasks.pickplace.faults import FAULT_LEVELS, FaultLevel
 from evobt.tasks.pickplace.planning import planning_model
@@ -58,3 +62,12 @@ class PickPlaceTask:
 
     def make_behavior(self, token: str, world: PickPlaceWorld) -> Behavior:
         return make_behavior(token, world)
+
+    # ----- what a fitted model reads (evobt model fit --task pickplace) -----
+
+    def model_shape(self, faults: str) -> TaskShape:
+        return task_shape(self, faults, EpisodeLimits())
+
+    def record_episode(self, tree: Tree, faults: str, stream: RandomStream) -> EpisodeLog:
+        return record_state_machine(tree, episode.cube_layouts(self.scenario), self.fault_levels[faults],
+                                    self.delta, stream)
