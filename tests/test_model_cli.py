@@ -92,6 +92,8 @@ def test_via_model_learns_confirms_records_its_rounds_and_resumes(tmp_path: Path
     assert len((out / "episodes.jsonl").read_text().splitlines()) == result.detailed_episodes
     assert (out / "round-1" / "model.json").exists() and (out / "round-1" / "run" / "final.json").exists()
     assert (out / "rounds.tsv").read_text().count("\n") == 1 + len(result.rounds)
+    assert "fallback_share" in (out / "rounds.tsv").read_text().splitlines()[0]
+    assert all(0.0 <= r.fallback_share <= 1.0 for r in result.rounds)
     best = json.loads((out / "best.json").read_text())
     assert best["text"] == result.tree and best["holds"] == result.holds
     if result.holds:

@@ -6,6 +6,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from evobt.bench import measure
+from evobt.bench.fitted import fitted_section
 from evobt.bench.mujoco import mujoco_installed, mujoco_timing, robosuite_installed
 from evobt.bench.python_engine import EngineRow, measure_python_engine
 from evobt.bench.sections import Section
@@ -36,6 +37,8 @@ class Plan:
     mujoco_repeats: int = 3
     robosuite_episodes: int = 2
     """A robosuite episode of Fig. 1 is about a minute: two, once."""
+    fitted_episodes: int = 20
+    """Episodes per standard tree of a fitted model, on each path."""
 
     @classmethod
     def quick(cls, trees: int = 200, generations: int = 300) -> Plan:
@@ -52,6 +55,7 @@ class Plan:
             mujoco_repeats=1,
             robosuite_episodes=0,
             python_engine_episodes=400,
+            fitted_episodes=2,
         )
 
 
@@ -124,6 +128,9 @@ def run_benchmark(plan: Plan, progress: Callable[[str], None] = lambda _: None) 
             progress(f"default search {level}")
             results.default_search_s[level] = measure.default_search_seconds(level, "auto")
     results.python_engine = measure_python_engine(plan.python_engine_episodes, plan.repeats, progress)
+    if plan.fitted_episodes:
+        progress("a fitted model's episodes")
+        results.sections.append(fitted_section(trees, plan.fitted_episodes, plan.repeats))
     if plan.worker_budget:
         progress("whole runs of Python tasks on 1 and 2 workers and on Ray")
         results.sections.append(worker_section(plan.worker_budget))

@@ -36,9 +36,11 @@ from evobt.gp.config import make_config
 from evobt.learn import learn, resume
 from evobt.learn.detailed_play import within
 from evobt.learn.lock import LOCK_NAME, folder_lock
+from evobt.rng import RandomStream
 from evobt.stats import wilson_interval
 from evobt.tasks.fitted.model import fit_model, save_model
 from evobt.tasks.fitted.record import EpisodeLog
+from evobt.tasks.fitted.task import FittedTask
 from evobt.tasks.registry import scenario_options
 
 ROUND_EPISODE_BUDGET = 1_000_000
@@ -48,7 +50,10 @@ run started from the planner's tree has found its tree long before."""
 STATE_FILE = "via_model.json"
 EPISODES_FILE = "episodes.jsonl"
 ROUNDS_FILE = "rounds.tsv"
-ROUNDS_HEADER = "round\tdetailed_episodes\tstates\tpairs\tmodel_success\tdetailed_success\tholds\twall_s\ttree\n"
+ROUNDS_HEADER = ("round\tdetailed_episodes\tstates\tpairs\tmodel_success\tfallback_share\tdetailed_success\tholds"
+                 "\twall_s\ttree\n")
+FALLBACK_EPISODES = 200
+"""Model episodes of each round's tree that measure how much of its play ran on fallbacks."""
 
 
 @dataclass(frozen=True)
@@ -87,6 +92,8 @@ class Round:
     detailed_ci95: tuple[float, float]
     holds: bool
     wall_s: float
+    fallback_share: float = 0.0
+    """The share of the learned tree's steps in the model that ran on fallbacks (its fresh model episodes)."""
 
 
 @dataclass
@@ -247,6 +254,10 @@ class _Loop:
         best = json.loads((run / "best.json").read_text())
         tree: Tree = tuple(best["tokens"])
         model_success = float(json.loads((run / "final.json").read_text())["success_rate"])
+        played = [FittedTask(model).play(tree, RandomStream.for_episode(self.stream_seed, k))
+                  for k in range(FALLBACK_EPISODES)]
+        steps = sum(p.steps for p in played)
+        fallback_share = sum(p.fallback_steps for p in played) / steps if steps else 0.0
         jobs = [(tree, len(logs) + k) for k in range(confirm)]
         fresh = record_episodes(self.detailed, config.faults, jobs, self.stream_seed, config.workers)
         self.episodes.append(fresh)
@@ -256,7 +267,7 @@ class _Loop:
         holds = rate > 0 and within(rate, model_success, config.slack)
         result = Round(number, len(logs) - len(fresh), len(model.states), len(model.transitions), tree_to_text(tree),
                        model_success, rate, wilson_interval(successes, len(fresh)), holds,
-                       round(time.monotonic() - began, 3))
+                       round(time.monotonic() - began, 3), round(fallback_share, 4))
         self.tell(f"round {number}: model of {result.detailed_episodes} detailed episodes ({result.states} states); "
                   f"learned {result.tree} (model success {model_success:.3f}); in {config.task!r} {successes}/"
                   f"{len(fresh)}: {'holds' if holds else 'does not hold'}")
@@ -270,7 +281,7 @@ class _Loop:
                  "tree": best.tree if best else None}
         _write(self.out / STATE_FILE, json.dumps(state, indent=1) + "\n")
         lines = [ROUNDS_HEADER] + [
-            f"{r.number}\t{r.detailed_episodes}\t{r.states}\t{r.pairs}\t{r.model_success:.4f}\t"
+            f"{r.number}\t{r.detailed_episodes}\t{r.states}\t{r.pairs}\t{r.model_success:.4f}\t{r.fallback_share:.4f}\t"
             f"{r.detailed_success:.4f}\t{int(r.holds)}\t{r.wall_s:.1f}\t{r.tree}\n" for r in self.rounds]
         _write(self.out / ROUNDS_FILE, "".join(lines))
         if best is not None:
