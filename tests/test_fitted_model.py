@@ -141,11 +141,16 @@ def test_a_model_of_the_deterministic_state_machine_plays_its_episodes_again(det
     assert fitted.noise_free("deterministic")
 
 
-def test_a_pair_never_seen_fails_without_changing_anything_and_is_counted(deterministic_model) -> None:
+def test_a_pair_never_seen_stalls_to_the_last_tick_changing_nothing_and_is_counted(deterministic_model) -> None:
     fitted = FittedTask(deterministic_model)
     episode = fitted.play(tokens_from_text("s( move_place place )"), RandomStream.for_episode(1, 0))
     assert not episode.outcome.completed
-    assert episode.fallback_steps == episode.steps > 0  # the Fig. 1 tree never moved to place before localising
+    assert episode.outcome.ticks == deterministic_model.limits.max_ticks  # no result, so no early end
+    assert episode.fallback_steps == episode.steps == episode.outcome.ticks - 1  # the Fig. 1 tree never did this
+    moves = [o for (_, a), outs in deterministic_model.transitions.items() if a == "move_place" for o in outs]
+    per_tick = sum(o.time * o.count for o in moves) / sum(o.ticks * o.count for o in moves)
+    start_time = next(iter(deterministic_model.starts[0].values()))[1]
+    assert episode.outcome.time == pytest.approx(start_time + per_tick * episode.steps)
 
 
 def test_a_fitted_model_of_stoch3_is_close_to_the_state_machine_on_its_trees() -> None:

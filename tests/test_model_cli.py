@@ -46,7 +46,9 @@ def test_the_episodes_of_a_fit_are_the_same_on_two_workers(tmp_path: Path) -> No
     two = record_episodes(detailed, "stoch3", jobs, 11, workers=2)
     assert [log.as_data() for log in one] == [log.as_data() for log in two]
     assert [tree for tree, _ in jobs[::4]] == [PLAN] * 2  # every fourth episode plays the guiding tree
-    assert all(len(tree) == len(PLAN) + 1 for tree, _ in jobs[2::4])  # probes: one action more
+    for probe, _ in jobs[2::4]:  # probes: one action inserted before some of the leaves
+        extra = [token for token in probe if token not in PLAN or probe.count(token) > PLAN.count(token)]
+        assert len(probe) > len(PLAN) and len(set(extra)) == 1
 
 
 def test_model_check_prints_the_rank_correlation_and_each_named_tree(tmp_path: Path, capsys) -> None:
@@ -71,7 +73,9 @@ def test_model_check_prints_the_rank_correlation_and_each_named_tree(tmp_path: P
         (["model", "fit", "--task", "pickplace", "--faults", "stoch9", "--episodes", "3", "--out", "x.json"],
          "unknown fault level 'stoch9'"),
         (["learn", "--task", "model:MISSING.json"], "cannot read model"),
-        (["learn", "--model-budget", "100"], "--model-budget goes with --via-model"),
+        (["learn", "--model-budget", "300"], "--model-budget goes with --via-model"),
+        (["learn", "--via-model", "--task", "pickplace", "--confirm", "mujoco"], "takes no --config, --init or --confirm"),
+        (["learn", "--via-model", "--task", "bricks"], "cannot be fitted"),
     ],
 )
 def test_model_commands_refuse_bad_input_in_one_line(argv, problem, tmp_path, monkeypatch) -> None:
@@ -88,7 +92,8 @@ def test_via_model_learns_confirms_records_its_rounds_and_resumes(tmp_path: Path
     result = via_model(config, out, quiet=True)
     state = json.loads((out / "via_model.json").read_text())
     assert state["status"] == "finished" and len(state["rounds"]) == len(result.rounds) >= 1
-    assert result.detailed_episodes == 60 + 20 * len(result.rounds) <= 120
+    probed = sum(not r.holds for r in result.rounds)  # a round that does not hold probes its tree too
+    assert result.detailed_episodes == min(120, 60 + 20 * len(result.rounds) + 20 * probed)
     assert len((out / "episodes.jsonl").read_text().splitlines()) == result.detailed_episodes
     assert (out / "round-1" / "model.json").exists() and (out / "round-1" / "run" / "final.json").exists()
     assert (out / "rounds.tsv").read_text().count("\n") == 1 + len(result.rounds)
@@ -129,3 +134,21 @@ def test_a_mujoco_episode_is_recorded_with_the_physics_outcome_of_each_step() ->
     assert log.completed and part.end is not None and part.end.state[feature["task_done?"]] == 1
     placing = [s for s in part.steps if s.action == "place"]
     assert placing and placing[-1].after[feature["task_done?"]] == 1  # the place that ended the task is recorded
+
+
+def test_learn_via_model_from_the_command_line_and_resume_of_its_folder(tmp_path: Path) -> None:
+    out = tmp_path / "vm"
+    command = [sys.executable, "-m", "evobt", "learn", "--via-model", "--task", "pickplace", "--faults",
+               "deterministic", "--seed", "2", "--episode-budget", "20000", "--model-budget", "260", "--workers", "1",
+               "--out", str(out)]
+    first = subprocess.run(command, capture_output=True, text=True)
+    assert first.returncode == 0, first.stderr
+    assert "explored: 200 detailed episodes of 'pickplace' at 'deterministic'" in first.stderr
+    assert "round 1: model of 200 detailed episodes" in first.stderr
+    summary = first.stdout.splitlines()[0]
+    assert "in 'pickplace'" in summary and f"run folder: {out}" in first.stdout
+    again = subprocess.run([sys.executable, "-m", "evobt", "learn", "--resume", str(out)], capture_output=True,
+                           text=True)
+    assert again.returncode == 0 and again.stdout.splitlines()[0] == summary
+    config = json.loads((out / "via_model.json").read_text())["config"]
+    assert config["learn_values"] == {"episode_budget": 20000} and config["budget"] == 260

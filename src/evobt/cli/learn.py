@@ -65,8 +65,8 @@ def register(commands: argparse._SubParsersAction) -> None:
         "(docs/model.md)",
     )
     parser.add_argument(
-        "--model-budget", type=whole_number(40, 1_000_000), metavar="N",
-        help="with --via-model: most detailed episodes in all (default 1000)",
+        "--model-budget", type=whole_number(220, 1_000_000), metavar="N",
+        help="with --via-model: most detailed episodes in all, 200 exploratory and 20 a round (default 1000)",
     )
     add_worker_options(parser, "the run's episodes")
     parser.add_argument(

@@ -4,9 +4,10 @@ Half the episodes go to the guiding trees: the planner's tree where the task dec
 preconditions and effects, and the user's own trees. A quarter play them as they are:
 they reach the states on the way to the goal, and their failures show where faults
 lead. A quarter play *probes*, each a guiding tree with one action of the pool inserted
-at a random place: they show what the other actions do in the states the guides reach
-(a ``localise`` where a move has lost the robot, a second ``pick`` after a drop), which
-a search needs to know to value a recovery, and which the guides alone never show.
+before each of its leaves at even odds: they show what that action does in the states
+the guides pass through (a ``localise`` where a move has lost the robot, a second
+``pick`` after a drop), which a search needs to know to value a recovery, and which the
+guides alone never show.
 The other half (all, with no guiding tree) go to random well-formed trees of the run's
 pool, one episode each: what the actions do near the start, where a search begins.
 """
@@ -35,14 +36,20 @@ def guiding_trees(task: Task, faults: str, pool: str, given: Sequence[Tree] = ()
 
 
 def probe(tree: Tree, actions: Sequence[str], stream: RandomStream) -> Tree:
-    """``tree`` with one of ``actions`` inserted before one of its leaves (a sibling in
-    that leaf's parent; a tree of one leaf becomes a Sequence of two)."""
+    """``tree`` with one of ``actions`` inserted before each of its leaves, at even odds
+    (at least one): a sibling in that leaf's parent, so the action is tried in the states
+    the tree passes through; a tree of one leaf becomes a Sequence of two."""
     action = stream.choice(actions)
-    leaves = [i for i, token in enumerate(tree) if token not in (SEQUENCE, FALLBACK, UP)]
     if len(tree) == 1:
         return (SEQUENCE, action, tree[0], UP)
-    at = stream.choice(leaves)
-    return (*tree[:at], action, *tree[at:])
+    leaves = [i for i, token in enumerate(tree) if token not in (SEQUENCE, FALLBACK, UP)]
+    chosen = {i for i in leaves if stream.random() < 0.5} or {stream.choice(leaves)}
+    probed: list[str] = []
+    for index, token in enumerate(tree):
+        if index in chosen:
+            probed.append(action)
+        probed.append(token)
+    return tuple(probed)
 
 
 def schedule(guides: Sequence[Tree], leaves: tuple[str, ...], episodes: int, first: int = 0,

@@ -5,7 +5,8 @@ Round 0 plays exploratory trees in the detailed task (:mod:`.explore`). Each rou
 1. fits a model to every detailed episode so far (``round-N/model.json``);
 2. learns in it with evobt's default search (``round-N/run``, a run folder like any),
    starting from the planner's tree where there is one and every earlier round's tree;
-3. plays the learned tree on fresh detailed episodes, which join the data;
+3. plays the learned tree on fresh detailed episodes, which join the data, and where it
+   does not hold, probes of it (:func:`.explore.probe`) too;
 4. stops when the tree holds: its detailed success no lower than the model's estimate
    (1000 fresh model episodes) by more than the slack; or when the budget of detailed
    episodes is spent, reporting the tree that did best in detail.
@@ -27,7 +28,7 @@ from typing import Any
 
 from evobt.errors import EvobtError
 from evobt.evaluate.workers import available_cores
-from evobt.fitting.explore import guiding_trees, schedule
+from evobt.fitting.explore import guiding_trees, probe, schedule
 from evobt.fitting.fit import fit_seed, source_of
 from evobt.fitting.play import DetailedTask, record_episodes
 from evobt.genome.forms import tree_to_text
@@ -38,7 +39,7 @@ from evobt.learn.detailed_play import within
 from evobt.learn.lock import LOCK_NAME, folder_lock
 from evobt.rng import RandomStream
 from evobt.stats import wilson_interval
-from evobt.tasks.fitted.model import fit_model, save_model
+from evobt.tasks.fitted.model import fit_model, load_model, save_model
 from evobt.tasks.fitted.record import EpisodeLog
 from evobt.tasks.fitted.task import FittedTask
 from evobt.tasks.registry import scenario_options
@@ -52,6 +53,7 @@ EPISODES_FILE = "episodes.jsonl"
 ROUNDS_FILE = "rounds.tsv"
 ROUNDS_HEADER = ("round\tdetailed_episodes\tstates\tpairs\tmodel_success\tfallback_share\tdetailed_success\tholds"
                  "\twall_s\ttree\n")
+PROBE_SALT = 0x960BE
 FALLBACK_EPISODES = 200
 """Model episodes of each round's tree that measure how much of its play ran on fallbacks."""
 
@@ -67,9 +69,11 @@ class ViaModelConfig:
     """Exploratory detailed episodes before the first fit."""
     confirm_episodes: int = 20
     """Detailed episodes of each round's learned tree."""
+    probe_episodes: int = 20
+    """Detailed episodes of probes of a round's learned tree when it does not hold."""
     budget: int = 1000
     """Most detailed episodes of the whole loop."""
-    slack: float = 0.1
+    slack: float = 0.05
     learn_values: dict[str, Any] = field(default_factory=dict)
     """Further configuration of each round's learning run (a time limit, a preset)."""
 
@@ -234,13 +238,19 @@ class _Loop:
         return _result(self.out, self.rounds, time.monotonic() - self.started, len(logs))
 
     def _round(self, number: int, logs: list[EpisodeLog], guides: list[Tree], confirm: int) -> Round:
+        """Fit, learn, confirm and probe; a round cut short is taken up where it stopped:
+        its model is the one it saved (fitted to the episodes it had), its learning run
+        resumes, and its detailed episodes already recorded are not played again."""
         config = self.config
         began = time.monotonic()
         folder = self.out / f"round-{number}"
         model_path = folder / "model.json"
-        model = fit_model(self.shape, logs, source_of(self.detailed, config.faults, config.seed))
-        if not model_path.exists():
+        if model_path.exists():
+            model = load_model(model_path)
+        else:
+            model = fit_model(self.shape, logs, source_of(self.detailed, config.faults, config.seed))
             save_model(model, model_path)
+        size = int(model.source["episodes"])
         run = folder / "run"
         seeds = list(dict.fromkeys([*map(tree_to_text, guides), *(r.tree for r in self.rounds)]))
         values = {**config.learn_values, "task": f"model:{model_path}", "faults": config.faults,
@@ -258,20 +268,34 @@ class _Loop:
                   for k in range(FALLBACK_EPISODES)]
         steps = sum(p.steps for p in played)
         fallback_share = sum(p.fallback_steps for p in played) / steps if steps else 0.0
-        jobs = [(tree, len(logs) + k) for k in range(confirm)]
-        fresh = record_episodes(self.detailed, config.faults, jobs, self.stream_seed, config.workers)
-        self.episodes.append(fresh)
-        logs += fresh
-        successes = sum(log.completed for log in fresh)
-        rate = successes / len(fresh)
+        confirmation = self._played(logs, [(tree, size + k) for k in range(confirm)])
+        successes = sum(log.completed for log in confirmation)
+        rate = successes / len(confirmation)
         holds = rate > 0 and within(rate, model_success, config.slack)
-        result = Round(number, len(logs) - len(fresh), len(model.states), len(model.transitions), tree_to_text(tree),
-                       model_success, rate, wilson_interval(successes, len(fresh)), holds,
+        if not holds:
+            probes = min(config.probe_episodes, config.budget - size - confirm)
+            actions = [leaf for leaf in self.task.pools[self.shape.default_pool].leaves if not leaf.endswith("?")]
+            stream = RandomStream.for_episode(self.stream_seed ^ PROBE_SALT, number)
+            self._played(logs, [(probe(tree, actions, stream), size + confirm + k) for k in range(probes)])
+        result = Round(number, size, len(model.states), len(model.transitions), tree_to_text(tree),
+                       model_success, rate, wilson_interval(successes, len(confirmation)), holds,
                        round(time.monotonic() - began, 3), round(fallback_share, 4))
         self.tell(f"round {number}: model of {result.detailed_episodes} detailed episodes ({result.states} states); "
                   f"learned {result.tree} (model success {model_success:.3f}); in {config.task!r} {successes}/"
-                  f"{len(fresh)}: {'holds' if holds else 'does not hold'}")
+                  f"{len(confirmation)}: {'holds' if holds else 'does not hold'}")
         return result
+
+    def _played(self, logs: list[EpisodeLog], jobs: list[tuple[Tree, int]]) -> list[EpisodeLog]:
+        """The episodes of ``jobs`` (whose indices follow on from the data), those not yet
+        recorded played now and appended."""
+        if not jobs:
+            return []
+        first = jobs[0][1]
+        missing = [job for job in jobs if job[1] >= len(logs)]
+        fresh = record_episodes(self.detailed, self.config.faults, missing, self.stream_seed, self.config.workers)
+        self.episodes.append(fresh)
+        logs += fresh
+        return logs[first:first + len(jobs)]
 
     def _save(self, status: str, detailed_episodes: int) -> None:
         wall = time.monotonic() - self.started

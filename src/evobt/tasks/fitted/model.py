@@ -82,7 +82,9 @@ class FittedModel:
     """Action -> the (feature, value) pairs of which one, holding, keeps its result; None:
     it always runs again."""
     _nearest: dict[State, StateFacts] = field(default_factory=dict, repr=False, compare=False)
-    _unseen: dict[str, tuple[Outcome, ...]] = field(default_factory=dict, repr=False, compare=False)
+    _unseen: dict[str, tuple[tuple[Outcome, ...], tuple[Outcome, ...]]] = field(
+        default_factory=dict, repr=False, compare=False)
+    _goals: dict[str, Change] | None = field(default=None, repr=False, compare=False)
 
     @property
     def condition_features(self) -> dict[str, int]:
@@ -91,21 +93,42 @@ class FittedModel:
     def outcomes(self, state: State, action: str) -> tuple[tuple[Outcome, ...], bool]:
         """The outcomes of ``action`` in ``state``, and whether they are a fallback's.
 
-        An unseen pair fails, changes nothing and takes the action's mean time over the
-        states it was seen in (none: no time): what the data do not show, the model does
-        not promise. A search exploits every optimistic guess (a nearest seen state's
-        outcomes let a move succeed unlocalised, and the learner built on that); a
-        pessimistic one only keeps it where the data are, and ``--via-model`` plays the
-        learner's trees in the detailed task to widen them."""
+        An unseen pair where the action's goal already holds (a pair of its restart rule
+        other than a flag: a move to where the robot stands, a ``localise`` when localised)
+        succeeds at once, changing nothing. Any other unseen pair **stalls**: the action
+        runs on, changing nothing, each tick taking its mean time per acting tick over the
+        states it was seen in (none seen: the mean over every action). What the data do
+        not show, the model does not promise: neither progress nor an early end. A search
+        exploits every optimistic guess: a nearest seen state's outcomes let a move
+        succeed unlocalised, and the learner built on that; a failure ends an episode
+        after five, so a tree that wandered on after finishing the task looked as quick as
+        one that stopped. ``--via-model`` plays the learner's trees in the detailed task
+        to widen what the data show."""
         seen = self.transitions.get((state, action))
         if seen is not None:
             return seen, False
         if action not in self._unseen:
-            outcomes = [o for (_, a), outs in self.transitions.items() if a == action for o in outs]
-            count = sum(o.count for o in outcomes)
-            time = sum(o.time * o.count for o in outcomes) / count if count else 0.0
-            self._unseen[action] = (Outcome(Status.FAILURE, (), 1, time, 1),)
-        return self._unseen[action], True
+            per_tick = self._time_per_tick(action)
+            self._unseen[action] = ((Outcome(Status.SUCCESS, (), 1, per_tick, 1),),
+                                    (Outcome(Status.RUNNING, (), 1, per_tick, 1),))
+        done, stall = self._unseen[action]
+        goal = self.goals.get(action, ())
+        return (done if any(state[i] == v for i, v in goal) else stall), True
+
+    @property
+    def goals(self) -> dict[str, Change]:
+        """Action -> the pairs of its restart rule that are not flags (what it achieves)."""
+        if self._goals is None:
+            flags = {pair for change in self.launches.values() for pair in change}
+            self._goals = {a: tuple(p for p in rule if p not in flags)
+                           for a, rule in self.restart_rules.items() if rule is not None}
+        return self._goals
+
+    def _time_per_tick(self, action: str) -> float:
+        mine = [o for (_, a), outs in self.transitions.items() if a == action for o in outs]
+        outcomes = mine or [o for outs in self.transitions.values() for o in outs]
+        ticks = sum(o.ticks * o.count for o in outcomes)
+        return sum(o.time * o.count for o in outcomes) / ticks if ticks else 0.0
 
     def facts(self, state: State) -> tuple[StateFacts, bool]:
         """The cost and completion of ``state``; an unseen one (seen transitions lead to

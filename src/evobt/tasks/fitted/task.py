@@ -31,7 +31,7 @@ from evobt.engine.nodes import Behavior
 from evobt.engine.status import Status
 from evobt.genome.tokens import Tree, tree_length
 from evobt.rng import RandomStream
-from evobt.tasks.base import EpisodeOutcome, Pool
+from evobt.tasks.base import EpisodeOutcome, Pool, pool_from_lists
 from evobt.tasks.fitted.compiled import MACHINE, machine_tables
 from evobt.tasks.fitted.model import FittedModel, Outcome, load_model
 from evobt.tasks.fitted.record import State
@@ -190,8 +190,6 @@ class FittedTask:
 
     @property
     def pools(self) -> Mapping[str, Pool]:
-        from evobt.tasks.base import pool_from_lists
-
         return {
             name: pool_from_lists(name, description, [x for x in leaves if x.endswith("?")],
                                   [x for x in leaves if not x.endswith("?")])
