@@ -264,8 +264,8 @@ class _Loop:
         best = json.loads((run / "best.json").read_text())
         tree: Tree = tuple(best["tokens"])
         model_success = float(json.loads((run / "final.json").read_text())["success_rate"])
-        played = [FittedTask(model).play(tree, RandomStream.for_episode(self.stream_seed, k))
-                  for k in range(FALLBACK_EPISODES)]
+        fitted = FittedTask(model)
+        played = [fitted.play(tree, RandomStream.for_episode(self.stream_seed, k)) for k in range(FALLBACK_EPISODES)]
         steps = sum(p.steps for p in played)
         fallback_share = sum(p.fallback_steps for p in played) / steps if steps else 0.0
         confirmation = self._played(logs, [(tree, size + k) for k in range(confirm)])
