@@ -59,10 +59,10 @@ def test_model_check_prints_the_rank_correlation_and_each_named_tree(tmp_path: P
     assert main(["model", "check", str(out), "--task", "pickplace", "--faults", "stoch3", "--random-trees", "30",
                  "--episodes", "3", "--workers", "1", "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
-    assert report["trees"] == 31 and report["hand_written"] is None  # the state machine has no other model
+    assert report["trees"] == 32 and report["hand_written"] is None  # the state machine has no other model
     assert -1.0 <= report["fitted"]["rank_correlation"] <= 1.0
     assert 0.0 <= report["fallback_share"] <= 1.0
-    assert report["per_tree"][0]["named"] and not report["per_tree"][1]["named"]
+    assert [row["named"] for row in report["per_tree"][:3]] == [True, True, False]
 
 
 @pytest.mark.parametrize(
@@ -74,7 +74,7 @@ def test_model_check_prints_the_rank_correlation_and_each_named_tree(tmp_path: P
          "unknown fault level 'stoch9'"),
         (["learn", "--task", "model:MISSING.json"], "cannot read model"),
         (["learn", "--model-budget", "300"], "--model-budget goes with --via-model"),
-        (["learn", "--via-model", "--task", "pickplace", "--confirm", "mujoco"], "takes no --config, --init or --confirm"),
+        (["learn", "--via-model", "--task", "pickplace", "--confirm", "mujoco"], "no --config, --init or --confirm"),
         (["learn", "--via-model", "--task", "bricks"], "cannot be fitted"),
     ],
 )

@@ -32,8 +32,11 @@ from evobt.tasks.registry import scenario_options
 
 DOCS_TREES = (
     "f( task_done? s( localise up f( have_block? s( tuck move_pick0 ) ) down pick move_place place ) )",
+    "f( task_done? s( f( have_block? s( localise tuck up move_pick0 down pick ) ) up localise move_place down place )"
+    " tuck )",
 )
-"""The docs' hand-written tree (the paper's Fig. 1), which ``model check`` always scores."""
+"""The docs' hand-written tree (the paper's Fig. 1) and a learned one (docs/transfer.md's
+scenario 1, stoch3, seed 1), which ``model check`` always scores."""
 
 
 def register(commands: argparse._SubParsersAction) -> None:
