@@ -73,7 +73,8 @@ def test_model_check_prints_the_rank_correlation_and_each_named_tree(tmp_path: P
         (["model", "fit", "--task", "pickplace", "--faults", "stoch9", "--episodes", "3", "--out", "x.json"],
          "unknown fault level 'stoch9'"),
         (["learn", "--task", "model:MISSING.json"], "cannot read model"),
-        (["learn", "--model-budget", "300"], "--model-budget goes with --via-model"),
+        (["learn", "--model-budget", "300"], "--model-budget and --model-target go with --via-model"),
+        (["learn", "--via-model", "--model-target", "1.7"], "1.7 is not from 0 to 1"),
         (["learn", "--via-model", "--task", "pickplace", "--confirm", "mujoco"], "no --config, --init or --confirm"),
         (["learn", "--via-model", "--task", "bricks"], "cannot be fitted"),
     ],
@@ -102,7 +103,7 @@ def test_via_model_learns_confirms_records_its_rounds_and_resumes(tmp_path: Path
     best = json.loads((out / "best.json").read_text())
     assert best["text"] == result.tree and best["holds"] == result.holds
     if result.holds:
-        assert result.detailed_success > 0
+        assert result.detailed_success >= config.target
     assert via_model(config, out, quiet=True).tree == result.tree  # finished: read back, nothing played
     with pytest.raises(Exception, match="another configuration"):
         via_model(ViaModelConfig("pickplace", {}, "stoch3", 2, first_episodes=60, budget=120), out, quiet=True)

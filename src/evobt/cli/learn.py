@@ -68,6 +68,10 @@ def register(commands: argparse._SubParsersAction) -> None:
         "--model-budget", type=whole_number(220, 1_000_000), metavar="N",
         help="with --via-model: most detailed episodes in all, 200 exploratory and 20 a round (default 1000)",
     )
+    parser.add_argument(
+        "--model-target", type=share, metavar="X",
+        help="with --via-model: the detailed success a tree must reach to hold (default 0.95)",
+    )
     add_worker_options(parser, "the run's episodes")
     parser.add_argument(
         "--preset",
@@ -109,8 +113,8 @@ def run(args: argparse.Namespace) -> int:
     execution = worker_values(args)
     if args.via_model or (args.resume is not None and is_via_model_folder(args.resume)):
         return run_via_model(args, given)
-    if args.model_budget is not None:
-        raise EvobtError("--model-budget goes with --via-model")
+    if args.model_budget is not None or args.model_target is not None:
+        raise EvobtError("--model-budget and --model-target go with --via-model")
     if args.resume is not None:
         if given or args.config or args.out or args.init:
             raise EvobtError(
@@ -146,6 +150,17 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def share(text: str) -> float:
+    """A number from 0 to 1 (a success rate)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"{value} is not from 0 to 1")
+    return value
+
+
 def is_via_model_folder(path: Path) -> bool:
     return (Path(path) / "via_model.json").exists()
 
@@ -163,7 +178,7 @@ def run_via_model(args: argparse.Namespace, given: dict[str, object]) -> int:
             raise EvobtError("--via-model takes no --config, --init or --confirm: it confirms in its --task itself")
         name = f"via-model-{args.task or 'pickplace'}-{args.faults or 'default'}-{args.seed or 0}"
         out = args.out or Path("runs") / name
-        config = via_model_config(given, args.workers, args.model_budget)
+        config = via_model_config(given, args.workers, args.model_budget, args.model_target)
     result = via_model(config, out, quiet=args.quiet)
     if not args.quiet:
         verdict = "holds" if result.holds else "does not hold"

@@ -7,9 +7,9 @@ Round 0 plays exploratory trees in the detailed task (:mod:`.explore`). Each rou
    starting from the planner's tree where there is one and every earlier round's tree;
 3. plays the learned tree on fresh detailed episodes, which join the data, and where it
    does not hold, probes of it (:func:`.explore.probe`) too;
-4. stops when the tree holds: its detailed success no lower than the model's estimate
-   (1000 fresh model episodes) by more than the slack; or when the budget of detailed
-   episodes is spent, reporting the tree that did best in detail.
+4. stops when the tree holds: its detailed success reaches the target and is no lower
+   than the model's estimate (1000 fresh model episodes) by more than the slack; or when
+   the budget of detailed episodes is spent, reporting the tree that did best in detail.
 
 Every episode is appended to ``episodes.jsonl`` as it is recorded and every round to
 ``rounds.tsv`` and ``via_model.json``, so ``evobt learn --resume DIR`` continues from
@@ -74,6 +74,9 @@ class ViaModelConfig:
     budget: int = 1000
     """Most detailed episodes of the whole loop."""
     slack: float = 0.05
+    target: float = 0.95
+    """The detailed success a tree must also reach to hold: a model that knows too little
+    of the recoveries agrees with a tree that fails often, and more rounds teach it more."""
     learn_values: dict[str, Any] = field(default_factory=dict)
     """Further configuration of each round's learning run (a time limit, a preset)."""
 
@@ -144,7 +147,8 @@ class EpisodeFile:
             os.fsync(handle.fileno())
 
 
-def via_model_config(given: dict[str, Any], workers: int | None, budget: int | None) -> ViaModelConfig:
+def via_model_config(given: dict[str, Any], workers: int | None, budget: int | None,
+                     target: float | None = None) -> ViaModelConfig:
     """The loop's configuration from ``evobt learn``'s options: the task's, the seed, and
     the rest for each round's learning run."""
     values = dict(given)
@@ -157,7 +161,8 @@ def via_model_config(given: dict[str, Any], workers: int | None, budget: int | N
     seed = int(values.pop("seed", 0))
     values.setdefault("episode_budget", ROUND_EPISODE_BUDGET)
     return ViaModelConfig(task, options, faults, seed, workers or available_cores(),
-                          budget=budget or ViaModelConfig.budget, learn_values=values)
+                          budget=budget or ViaModelConfig.budget,
+                          target=ViaModelConfig.target if target is None else target, learn_values=values)
 
 
 def via_model_config_of(folder: Path) -> ViaModelConfig:
@@ -271,7 +276,7 @@ class _Loop:
         confirmation = self._played(logs, [(tree, size + k) for k in range(confirm)])
         successes = sum(log.completed for log in confirmation)
         rate = successes / len(confirmation)
-        holds = rate > 0 and within(rate, model_success, config.slack)
+        holds = within(rate, config.target, 0.0) and within(rate, model_success, config.slack)
         if not holds:
             probes = min(config.probe_episodes, config.budget - size - confirm)
             actions = [leaf for leaf in self.task.pools[self.shape.default_pool].leaves if not leaf.endswith("?")]
