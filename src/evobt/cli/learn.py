@@ -70,7 +70,8 @@ def register(commands: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--model-target", type=share, metavar="X",
-        help="with --via-model: the detailed success a tree must reach to hold (default 0.95)",
+        help="with --via-model: the detailed success a tree must reach on its confirmation episodes to hold "
+        "(default 1: all of them)",
     )
     add_worker_options(parser, "the run's episodes")
     parser.add_argument(

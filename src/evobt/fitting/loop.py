@@ -74,7 +74,7 @@ class ViaModelConfig:
     budget: int = 1000
     """Most detailed episodes of the whole loop."""
     slack: float = 0.05
-    target: float = 0.95
+    target: float = 1.0
     """The detailed success a tree must also reach to hold: a model that knows too little
     of the recoveries agrees with a tree that fails often, and more rounds teach it more."""
     learn_values: dict[str, Any] = field(default_factory=dict)
