@@ -58,12 +58,10 @@ class StateFacts:
     """The share of its observations in which the task was complete."""
 
 
-@dataclass
-class FittedModel:
-    """Everything ``--task model:PATH`` plays, and where it came from."""
+@dataclass(frozen=True)
+class TaskShape:
+    """What the detailed task tells the fit besides its episodes."""
 
-    source: dict[str, Any]
-    """The detailed task, its options and fault level, and the episodes fitted."""
     features: tuple[str, ...]
     vocabulary: Vocabulary
     pools: dict[str, tuple[str, tuple[str, ...]]]
@@ -72,6 +70,15 @@ class FittedModel:
     limits: EpisodeLimits
     length_weight: float
     time_weight: float
+
+
+@dataclass
+class FittedModel:
+    """Everything ``--task model:PATH`` plays, and where it came from."""
+
+    source: dict[str, Any]
+    """The detailed task, its options and fault level, and the episodes fitted."""
+    shape: TaskShape
     starts: list[dict[State, tuple[int, float]]]
     """Per world of an episode: start state -> (count, mean start time)."""
     states: dict[State, StateFacts]
@@ -85,6 +92,15 @@ class FittedModel:
     _unseen: dict[str, tuple[tuple[Outcome, ...], tuple[Outcome, ...]]] = field(
         default_factory=dict, repr=False, compare=False)
     _goals: dict[str, Change] | None = field(default=None, repr=False, compare=False)
+
+    # the detailed task's shape, read through: a model plays what its task declared
+    features = property(lambda self: self.shape.features)
+    vocabulary = property(lambda self: self.shape.vocabulary)
+    pools = property(lambda self: self.shape.pools)
+    default_pool = property(lambda self: self.shape.default_pool)
+    limits = property(lambda self: self.shape.limits)
+    length_weight = property(lambda self: self.shape.length_weight)
+    time_weight = property(lambda self: self.shape.time_weight)
 
     @property
     def condition_features(self) -> dict[str, int]:
@@ -154,19 +170,6 @@ def _distance(a: State, b: State) -> int:
 # ----- fitting -----
 
 
-@dataclass(frozen=True)
-class TaskShape:
-    """What the detailed task tells the fit besides its episodes."""
-
-    features: tuple[str, ...]
-    vocabulary: Vocabulary
-    pools: dict[str, tuple[str, tuple[str, ...]]]
-    default_pool: str
-    limits: EpisodeLimits
-    length_weight: float
-    time_weight: float
-
-
 def fit_model(shape: TaskShape, logs: Sequence[EpisodeLog], source: dict[str, Any]) -> FittedModel:
     """Count the episodes' steps, states and restarts into a model."""
     if not logs:
@@ -221,13 +224,7 @@ def fit_model(shape: TaskShape, logs: Sequence[EpisodeLog], source: dict[str, An
     }
     return FittedModel(
         source={**source, "episodes": len(logs), "steps": sum(len(p.steps) for log in logs for p in log.parts)},
-        features=shape.features,
-        vocabulary=shape.vocabulary,
-        pools=shape.pools,
-        default_pool=shape.default_pool,
-        limits=shape.limits,
-        length_weight=shape.length_weight,
-        time_weight=shape.time_weight,
+        shape=shape,
         starts=[{s: (int(c), t / c) for s, (c, t) in sorted(w.items())} for w in starts],
         states={s: StateFacts(int(c), cost / c, done / c) for s, (c, cost, done) in sorted(states.items())},
         transitions=transitions,
@@ -394,9 +391,9 @@ def model_from_data(data: Any) -> FittedModel:
     rules = {str(a): None if r is None else tuple(_change(p, width) for p in r)
              for a, r in data["restart_rules"].items()}
     launches = {str(a): tuple(_change(p, width) for p in c) for a, c in data["launches"].items()}
-    return FittedModel(dict(data.get("source", {})), features, vocabulary, pools, default_pool, limits,
-                       _number(weights["length"], "weights.length"), _number(weights["time"], "weights.time"),
-                       starts, states, transitions, launches, rules)
+    shape = TaskShape(features, vocabulary, pools, default_pool, limits,
+                      _number(weights["length"], "weights.length"), _number(weights["time"], "weights.time"))
+    return FittedModel(dict(data.get("source", {})), shape, starts, states, transitions, launches, rules)
 
 
 RESULTS = {"success": Status.SUCCESS, "failure": Status.FAILURE, "running": Status.RUNNING}
