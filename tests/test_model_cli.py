@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -151,5 +152,17 @@ def test_learn_via_model_from_the_command_line_and_resume_of_its_folder(tmp_path
     again = subprocess.run([sys.executable, "-m", "evobt", "learn", "--resume", str(out)], capture_output=True,
                            text=True)
     assert again.returncode == 0 and again.stdout.splitlines()[0] == summary
+    killed = tmp_path / "killed"  # stopped while it explored: the folder already names its run
+    started = subprocess.Popen([*command[:-1], str(killed)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    while not (killed / "episodes.jsonl").exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    started.kill()
+    started.wait()
+    assert json.loads((killed / "via_model.json").read_text())["status"] == "running"
+    resumed = subprocess.run([sys.executable, "-m", "evobt", "learn", "--resume", str(killed)], capture_output=True,
+                             text=True)
+    assert resumed.returncode == 0, resumed.stderr
+    assert resumed.stdout.splitlines()[0].split(": success")[0] == summary.split(": success")[0]
     config = json.loads((out / "via_model.json").read_text())["config"]
     assert config["learn_values"] == {"episode_budget": 20000} and config["budget"] == 260

@@ -225,6 +225,7 @@ class _Loop:
     def run(self) -> ViaModelResult:
         config = self.config
         logs = self.episodes.read()
+        self._save("running", len(logs))  # from the start, the folder says what it holds: --resume finds it
         guides = guiding_trees(self.task, config.faults, self.shape.default_pool)
         if len(logs) < config.first_episodes:
             jobs = schedule(guides, self.task.pools[self.shape.default_pool].leaves, config.first_episodes)
