@@ -12,6 +12,7 @@ from evobt.cli.options import (
     duration,
     non_negative_number,
     preset_name,
+    share,
     whole_number,
     worker_values,
 )
@@ -149,17 +150,6 @@ def run(args: argparse.Namespace) -> int:
         print(f"run folder: {result.folder}")
     sys.stdout.flush()
     return 0
-
-
-def share(text: str) -> float:
-    """A number from 0 to 1 (a success rate)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not 0.0 <= value <= 1.0:
-        raise argparse.ArgumentTypeError(f"{value} is not from 0 to 1")
-    return value
 
 
 def is_via_model_folder(path: Path) -> bool:

@@ -79,6 +79,17 @@ def worker_values(args: argparse.Namespace) -> dict[str, object]:
     return values
 
 
+def share(text: str) -> float:
+    """A number from 0 to 1 (a success rate)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"{value} is not from 0 to 1")
+    return value
+
+
 def non_negative_number(text: str) -> float:
     try:
         value = float(text)

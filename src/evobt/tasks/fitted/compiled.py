@@ -20,7 +20,7 @@ from types import ModuleType
 from evobt.engine.flat import flat_tree
 from evobt.genome.tokens import UP, Tree
 from evobt.tasks.fitted.model import FittedModel
-from evobt.tasks.fitted.record import Change, State
+from evobt.tasks.fitted.record import Change, State, with_change
 
 MAX_STATES = 200_000
 MAX_TABLE_ENTRIES = 50_000_000
@@ -39,13 +39,6 @@ def _load() -> ModuleType | None:
 
 
 MACHINE = _load()
-
-
-def _applied(state: State, change: Change) -> State:
-    values = list(state)
-    for feature, value in change:
-        values[feature] = value
-    return tuple(values)
 
 
 class MachineTables:
@@ -82,7 +75,7 @@ class MachineTables:
                     per_tick.append(o.time / o.ticks)
                     running += o.count
                     cumulative.append(running)
-        apply = array("i", (number[_applied(state, c)] for c in changes for state in states))
+        apply = array("i", (number[with_change(state, c)] for c in changes for state in states))
         launch = array("i", (change_id[model.launches[a]] if model.launches.get(a) else -1 for a in actions))
         start_first, start_state, start_time, start_cumulative = array("i"), array("i"), array("d"), array("q")
         for world in model.starts:
@@ -123,7 +116,7 @@ def machine_tables(model: FittedModel) -> MachineTables | None:
     while frontier:
         state = frontier.pop()
         for change in changes:
-            after = _applied(state, change)
+            after = with_change(state, change)
             if after not in seen:
                 if len(seen) >= MAX_STATES or len(seen) * len(changes) >= MAX_TABLE_ENTRIES:
                     return None

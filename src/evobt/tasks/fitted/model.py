@@ -43,12 +43,6 @@ class Outcome:
     time: float
     count: int
 
-    def applied(self, state: State) -> State:
-        values = list(state)
-        for feature, value in self.change:
-            values[feature] = value
-        return tuple(values)
-
 
 @dataclass(frozen=True)
 class StateFacts:

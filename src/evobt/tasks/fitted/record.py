@@ -42,6 +42,14 @@ def change_between(before: State, after: State) -> Change:
     return tuple((i, v) for i, (b, v) in enumerate(zip(before, after, strict=True)) if b != v)
 
 
+def with_change(state: State, change: Change) -> State:
+    """``state`` with each (feature, value) of ``change`` set: the inverse of :func:`change_between`."""
+    values = list(state)
+    for feature, value in change:
+        values[feature] = value
+    return tuple(values)
+
+
 @dataclass(frozen=True)
 class Observation:
     state: State

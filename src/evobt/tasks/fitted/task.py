@@ -34,7 +34,7 @@ from evobt.rng import RandomStream
 from evobt.tasks.base import EpisodeOutcome, Pool, pool_from_lists
 from evobt.tasks.fitted.compiled import MACHINE, machine_tables
 from evobt.tasks.fitted.model import FittedModel, Outcome, load_model
-from evobt.tasks.fitted.record import State
+from evobt.tasks.fitted.record import Change, State, with_change
 
 
 def _draw(cumulative: tuple[int, ...], stream: RandomStream) -> int:
@@ -99,11 +99,8 @@ class ModelWorld:
         self.fallback_steps += fallback
         return outcomes[_draw(cumulative, self.stream)] if len(outcomes) > 1 else outcomes[0]
 
-    def change(self, change: tuple[tuple[int, int], ...]) -> None:
-        values = list(self.state)
-        for feature, value in change:
-            values[feature] = value
-        self.state = tuple(values)
+    def change(self, change: Change) -> None:
+        self.state = with_change(self.state, change)
 
 
 class ModelAction:
