@@ -3,16 +3,22 @@ and how a run starts from them where random trees complete nothing."""
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import pytest
 
+from evobt.engine.leaves import CheckedAction, Condition
+from evobt.engine.nodes import Behavior
+from evobt.engine.status import Status
 from evobt.errors import EvobtError
 from evobt.evaluate.scoring import make_task_scorer
 from evobt.genome import read_tree
 from evobt.gp.config import load_config_file, make_config
+from evobt.gp.paper.operators import Operators
 from evobt.gp.presets import PRESETS
 from evobt.gp.stepping_stones import (
     COUNT_BITS,
@@ -21,15 +27,21 @@ from evobt.gp.stepping_stones import (
     WATCHED_ENGINE,
     Archive,
     Played,
+    _Watched,
+    _Watcher,
     bucket,
     play_watched,
     stepping_stones,
+    watch_action,
     watched_scorer,
 )
 from evobt.learn import learn
 from evobt.learn.stones import STONES_MIN_GENERATIONS, stones_floor
+from evobt.rng import RandomStream
 from evobt.tasks import load_task
-from evobt.tasks.chores import AssemblyTask
+from evobt.tasks.chores import AssemblyTask, DishesTask, RestockTask
+from evobt.tasks.chores.dishes import SOLVED_TREE as DISHES_TREE
+from evobt.tasks.chores.restock import SOLVED_TREE as RESTOCK_TREE
 from test_learn_completion import ButtonTask
 
 SHORT = {"episode_budget": 60_000, "stop_min_generations": 0, "select_episodes": 200, "confirm_episodes": 200,
@@ -132,6 +144,45 @@ def test_an_episodes_record_caps_each_count_at_eight_and_buckets_as_the_counts_w
     assert fitness[0] == make_task_scorer(task, "deterministic", 5)([tree], [0])[0][0]
     # a tree that repeats a thing more than eight times in one episode buckets as "8 or more"
     assert bucket(sum([8, 1])) == bucket(sum([50, 1])) == 4
+
+
+class _Forwarding:
+    """An action of a class the watcher does not know, so it wraps it and looks after every tick that ends it."""
+
+    __slots__ = ("inner",)
+
+    def __init__(self, inner: Behavior) -> None:
+        self.inner = inner
+
+    def initialise(self) -> None:
+        self.inner.initialise()
+
+    def update(self) -> Status:
+        return self.inner.update()
+
+
+@pytest.mark.parametrize(("task", "solved"), [(DishesTask(), DISHES_TREE), (RestockTask(), RESTOCK_TREE),
+                                             (AssemblyTask(4), AssemblyTask(4).solved_tree)],
+                         ids=["dishes", "restock", "assembly-4"])
+def test_looking_only_after_an_action_acts_sees_what_looking_after_every_tick_sees(task: Any, solved: str) -> None:
+    forwarded = copy.copy(task)
+
+    def make_behavior(token: str, world: Any) -> Behavior:
+        behavior = task.make_behavior(token, world)
+        return behavior if token in task.vocabulary.conditions else _Forwarding(behavior)
+
+    forwarded.make_behavior = make_behavior
+    vocabulary = task.vocabulary
+    operators = Operators(vocabulary.conditions, vocabulary.actions, RandomStream(11))
+    trees = [operators.random_tree(1 + size % 30) for size in range(300)]
+    trees.append(read_tree(solved, vocabulary))
+    episodes = [tree_index % 7 for tree_index in range(len(trees))]
+    quick = watched_scorer(task, "noisy", 9)(trees, episodes)
+    wrapped = watched_scorer(forwarded, "noisy", 9)(trees, episodes)
+    assert quick == wrapped
+    assert len(set(quick[1])) > 10  # the trees did many different things
+    assert isinstance(watch_action(CheckedAction(bool, bool, bool), _Watcher([])), CheckedAction)
+    assert isinstance(watch_action(_Forwarding(Condition(bool)), _Watcher([])), _Watched)
 
 
 def test_watched_episodes_are_refused_for_a_task_that_plays_no_episodes_of_its_own() -> None:

@@ -53,14 +53,14 @@ class TwoTickAction:
 
 class CheckedAction:
     """An action that looks before it acts. Its effect holds already (``done()``): SUCCESS
-    at once, nothing done. It cannot be done (not ``possible()``): ``refuse()``, then
-    FAILURE at once. Otherwise RUNNING for one tick, then ``perform()``'s result; a halt
-    or a new start begins again."""
+    at once, nothing done. It cannot be done (not ``possible()``): ``refuse()`` (unless
+    None), then FAILURE at once. Otherwise RUNNING for one tick, then ``perform()``'s
+    result; a halt or a new start begins again."""
 
     __slots__ = ("acting", "done", "perform", "possible", "refuse")
 
     def __init__(self, done: Callable[[], bool], possible: Callable[[], bool], perform: Callable[[], bool],
-                 refuse: Callable[[], object] = lambda: None) -> None:
+                 refuse: Callable[[], object] | None = None) -> None:
         self.done, self.possible, self.perform, self.refuse = done, possible, perform, refuse
         self.acting = False
 
@@ -74,7 +74,8 @@ class CheckedAction:
         if self.done():
             return Status.SUCCESS
         if not self.possible():
-            self.refuse()
+            if self.refuse is not None:
+                self.refuse()
             return Status.FAILURE
         self.acting = True
         return Status.RUNNING

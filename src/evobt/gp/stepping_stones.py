@@ -32,7 +32,7 @@ from operator import call
 from typing import Any
 
 from evobt.engine.flat import flat_tree
-from evobt.engine.leaves import Condition
+from evobt.engine.leaves import CheckedAction, Condition, InstantAction, TwoTickAction
 from evobt.engine.nodes import Behavior
 from evobt.engine.status import Status
 from evobt.genome.tokens import Tree, tree_length
@@ -113,6 +113,38 @@ class _Watched:
         return status
 
 
+def _then_look(act: Callable[[], Any], watcher: _Watcher) -> Callable[[], Any]:
+    def acted() -> Any:
+        result = act()
+        watcher.look()
+        return result
+
+    return acted
+
+
+def watch_action(behavior: Behavior, watcher: _Watcher) -> Behavior:
+    """``behavior`` with the watcher looking at the world after each tick that ends it.
+
+    The engine's own actions change the world only where they act (``perform``, and a
+    :class:`CheckedAction`'s ``refuse``); their other ticks only ask (``done``,
+    ``possible``, ``reset_rule``) or repeat a result. Those keep their class, and the
+    watcher looks just after they act: the same events as looking after every tick that
+    ends them (tested), at a third of the cost, since the behaviors of random trees
+    mostly refuse or are done already. Any other behavior is wrapped (:class:`_Watched`)."""
+    kind = type(behavior)
+    if kind is CheckedAction:
+        assert isinstance(behavior, CheckedAction)
+        behavior.perform = _then_look(behavior.perform, watcher)
+        if behavior.refuse is not None:
+            behavior.refuse = _then_look(behavior.refuse, watcher)
+        return behavior
+    if kind is InstantAction or kind is TwoTickAction:
+        assert isinstance(behavior, InstantAction | TwoTickAction)
+        behavior.perform = _then_look(behavior.perform, watcher)
+        return behavior
+    return _Watched(behavior, watcher)
+
+
 COUNT_BITS = 4
 """Bits of one event count in an episode's record: counts are kept up to 8, which
 :func:`bucket` tells from more, so summing the capped counts of a tree's episodes buckets
@@ -132,7 +164,7 @@ def watched_episode(task: SimulatorTask, faults: str, tree: Tree, stream: Random
     behaviors: list[Any] = []
     for token in flat.leaves:
         behavior = task.make_behavior(token, world)
-        behaviors.append(behavior if token in conditions else _Watched(behavior, watcher))
+        behaviors.append(behavior if token in conditions else watch_action(behavior, watcher))
     ticks = flat.play(behaviors, task.limits)
     outcome = task.outcome(world, tree, ticks)
     record = bool(outcome.completed)
