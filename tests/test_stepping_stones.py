@@ -25,8 +25,10 @@ from evobt.gp.stepping_stones import (
     EPISODES,
     STOP_COMPLETED,
     WATCHED_ENGINE,
+    WIDE_CAP,
     Archive,
     Played,
+    _mixed,
     _Watched,
     _Watcher,
     bucket,
@@ -63,7 +65,7 @@ def test_watching_counts_each_condition_turning_true_and_false_and_changes_nothi
     # each episode: two parts fetched, drilled and stowed; one check that saw a part first
     # and one that saw the bin empty; one shipping
     conditions = task.vocabulary.conditions
-    events = dict(zip([(name, turn) for name in conditions for turn in ("false", "true")], played.cell, strict=True))
+    events = dict(zip([(name, turn) for name in conditions for turn in ("false", "true")], played.cell(), strict=True))
     twice, once = bucket(2 * EPISODES), bucket(EPISODES)
     assert events[("part_in_fixture?", "true")] == events[("part_in_fixture?", "false")] == twice
     assert events[("drilled?", "true")] == twice
@@ -82,6 +84,46 @@ def test_a_cell_keeps_its_fittest_tree_and_the_shorter_of_equals() -> None:
     assert archive.offer(Played(("d",), -9.0, 1, (2, 0)))
     assert archive.best(2) == [("d",), ("c",)]  # completing comes first
     assert archive.fittest().tree == ("c",) and archive.fittest_completing_nothing() == -2.0
+
+
+def test_the_wide_archive_tells_apart_trees_that_the_capped_one_puts_in_one_cell() -> None:
+    once, thrice = Played(("a",), 1.0, 0, (8, 0)), Played(("b",), 0.0, 0, (24, 0))
+    assert once.cell() == thrice.cell() and once.cell(WIDE_CAP) != thrice.cell(WIDE_CAP)
+    capped, wide = Archive({}), Archive({}, WIDE_CAP)
+    for played in (once, thrice):
+        capped.offer(played)
+        wide.offer(played)
+    assert len(capped.elites) == 1 and len(wide.elites) == 2
+
+
+def test_where_no_search_found_the_way_the_trees_handed_on_take_turns_from_each_archive() -> None:
+    first, second = Archive({}), Archive({})
+    for index, archive in enumerate((first, second)):
+        for rank, count in enumerate((1, 2, 4), start=1):  # three cells
+            archive.offer(Played((f"t{index}{rank}",), float(rank), 0, (count, 0)))
+    second.offer(Played(("t03",), 3.0, 0, (9, 9)))  # a tree both found
+    assert _mixed([first, second], 5) == [("t03",), ("t02",), ("t13",), ("t01",), ("t12",)]
+
+
+def test_two_searches_side_by_side_find_a_completing_tree_and_repeat() -> None:
+    task = AssemblyTask(3)
+    vocabulary = task.vocabulary
+    found = [stepping_stones(task, "noisy", vocabulary.conditions, vocabulary.actions, seed=3, budget=200_000,
+                             hand_on=10, initial_length=4, archives=2) for _ in range(2)]
+    assert found[0] is not None and found[0] == found[1]
+    assert found[0].completes >= STOP_COMPLETED and found[0].episodes < 200_000
+    single = stepping_stones(task, "noisy", vocabulary.conditions, vocabulary.actions, seed=3, budget=200_000,
+                             hand_on=10, initial_length=4)
+    assert single is not None and found[0].cells > single.cells  # two archives held
+
+
+def test_the_number_of_archives_is_checked_and_recorded_only_where_it_counts() -> None:
+    for wrong in (0, 17):
+        with pytest.raises(EvobtError, match="stepping_stones_archives must be from 1 to 16"):
+            make_config({"stepping_stones_archives": wrong})
+    assert make_config({}).to_dict()["stepping_stones_archives"] == 2
+    assert "stepping_stones_archives" not in make_config({"stepping_stones_archives": 1}).to_dict()
+    assert "stepping_stones_archives" not in make_config({"preset": "racing", "stepping_stones_archives": 3}).to_dict()
 
 
 def test_the_search_finds_a_tree_that_completes_where_random_trees_never_do_and_repeats() -> None:

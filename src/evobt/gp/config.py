@@ -134,6 +134,9 @@ class LearnConfig:
     # a search for stepping stones (evobt.gp.stepping_stones) of at most this many episodes
     # gives generation 0 its trees (recorded in initial_trees); 0: none
     stepping_stones: int = 0
+    # searches for stepping stones side by side, each with an archive of its own (the
+    # second buckets what a tree did more finely), sharing that budget
+    stepping_stones_archives: int = 1
     # the racing search reads a tree's mean through a reference tree on the same episodes
     # (evobt.gp.racing.pairing); set for runs that start from stepping stones
     race_paired: bool = False
@@ -210,6 +213,8 @@ class LearnConfig:
                      "tidy_episodes", "stepping_stones"):
             if name in values and not values[name]:
                 del values[name]
+        if "stepping_stones" not in values or values["stepping_stones_archives"] == 1:
+            del values["stepping_stones_archives"]
         if not values["confirm_in"]:
             for name in CONFIRM_IN_FIELDS:
                 del values[name]
@@ -356,6 +361,8 @@ def _check_racing(config: LearnConfig) -> None:
         raise EvobtError(f"tidy_episodes must be from 0 (no tidying) to 10000000, not {config.tidy_episodes}")
     if not 0 <= config.stepping_stones <= 100_000_000:
         raise EvobtError(f"stepping_stones must be from 0 (none) to 100000000 episodes, not {config.stepping_stones}")
+    if not 1 <= config.stepping_stones_archives <= 16:
+        raise EvobtError(f"stepping_stones_archives must be from 1 to 16, not {config.stepping_stones_archives}")
     if config.stop_min_generations < 0:
         raise EvobtError(f"stop_min_generations must be 0 or positive, not {config.stop_min_generations}")
     for name in ("select_episodes", "confirm_episodes", "polish_screen", "polish_check"):

@@ -41,7 +41,8 @@ _PLAN_ALTERNATIVES_RACING_POLISH_BRANCHES = {
 
 OFFERED_PRESETS: dict[str, dict[str, Any]] = {
     "default": {**_PLAN_ALTERNATIVES_RACING_POLISH_BRANCHES, "stop_patience": 1.0, "stop_min_generations": 1000,
-                "tidy_episodes": 20_000, "plan_repair": True, "stepping_stones": 250_000},
+                "tidy_episodes": 20_000, "plan_repair": True, "stepping_stones": 500_000,
+                "stepping_stones_archives": 2},
     "racing": dict(_RACING),
     "paper": {"search": "paper-gp"},
     "authors-code": {"search": "paper-gp", "mutation_offspring": 4, "p_add": 0.5, "p_delete": 0.2, "p_change": 0.3},

@@ -66,9 +66,15 @@ BARREN_BATCHES = 50
 vocabulary so small that its archive has bred all it can)."""
 
 
-def bucket(count: int) -> int:
-    """0, 1, 2-3, 4-7, 8 or more: doing a thing again counts, ever more coarsely."""
-    return min(count, 8).bit_length()
+CAP = 8
+"""The count from which more is the same: a cell tells 0, 1, 2-3, 4-7 and 8 or more."""
+WIDE_CAP = 64
+"""The cap of the second archive (:func:`stepping_stones`): 0, 1, 2-3, ..., 32-63, 64 or more."""
+
+
+def bucket(count: int, cap: int = CAP) -> int:
+    """0, 1, 2-3, 4-7, ... ``cap`` or more: doing a thing again counts, ever more coarsely."""
+    return min(count, cap).bit_length()
 
 
 class _Watcher:
@@ -195,12 +201,17 @@ WATCHED_ENGINE = "watched"
 
 @dataclass(frozen=True)
 class Played:
-    """A tree on the common episodes: its mean fitness, the episodes it completed, its cell."""
+    """A tree on the common episodes: its mean fitness, the episodes it completed, and how
+    often each condition turned false and true over them (each episode's counts capped at 8)."""
 
     tree: Tree
     fitness: float
     completed: int
-    cell: tuple[int, ...]
+    counts: tuple[int, ...]
+
+    def cell(self, cap: int = CAP) -> tuple[int, ...]:
+        """What the tree did, bucketed up to ``cap``: the trees of a cell did the same."""
+        return tuple(bucket(count, cap) for count in self.counts)
 
 
 def play_watched(task: SimulatorTask, faults: str, tree: Tree, seed: int, episodes: int = EPISODES) -> Played:
@@ -219,22 +230,24 @@ def play_all(score: BatchScorer, trees: Sequence[Tree], conditions: int, episode
         counts = [sum((record >> (1 + COUNT_BITS * index)) & mask for record in mine)
                   for index in range(2 * conditions)]
         played.append(Played(tree, math.fsum(fitness[first:first + episodes]) / episodes,
-                             sum(record & 1 for record in mine), tuple(bucket(count) for count in counts)))
+                             sum(record & 1 for record in mine), tuple(counts)))
     return played
 
 
 @dataclass
 class Archive:
-    """The fittest tree of each cell (ties: the shorter)."""
+    """The fittest tree of each cell (ties: the shorter); cells bucket counts up to ``cap``."""
 
     elites: dict[tuple[int, ...], Played]
+    cap: int = CAP
 
     def offer(self, played: Played) -> bool:
-        held = self.elites.get(played.cell)
+        cell = played.cell(self.cap)
+        held = self.elites.get(cell)
         if held is not None and (played.fitness, -tree_length(played.tree)) <= (held.fitness,
                                                                                  -tree_length(held.tree)):
             return False
-        self.elites[played.cell] = played
+        self.elites[cell] = played
         return True
 
     def parent(self, cells: Sequence[tuple[int, ...]], rng: RandomStream) -> Tree:
@@ -266,7 +279,7 @@ class Archive:
 
 def breeding_rank(played: Played) -> tuple[int, int, float]:
     """The most kinds of things done, then the most episodes completed, then the fittest."""
-    return sum(1 for count in played.cell if count), played.completed, played.fitness
+    return sum(1 for count in played.counts if count), played.completed, played.fitness
 
 
 @dataclass(frozen=True)
@@ -276,8 +289,9 @@ class Stones:
     trees: list[Tree]
     episodes: int
     cells: int
+    """Cells of every archive."""
     completes: int
-    """Episodes of :data:`EPISODES` the fittest tree completes."""
+    """Episodes of :data:`EPISODES` the fittest tree of the archive handed on completes."""
 
 
 def streams(seed: int) -> tuple[int, int]:
@@ -286,56 +300,28 @@ def streams(seed: int) -> tuple[int, int]:
     return common, mix64(common ^ EPISODE_SALT) >> 1
 
 
-def stepping_stones(
-    task: SimulatorTask,
-    faults: str,
-    pool_conditions: Sequence[str],
-    pool_actions: Sequence[str],
-    *,
-    seed: int,
-    budget: int,
-    hand_on: int,
-    initial_length: int,
-    control_probability: float = 0.5,
-    condition_probability: float = 0.3,
-    scorer_for: Callable[[int], BatchScorer] | None = None,
-    tell: Callable[[str], None] = lambda text: None,
-) -> Stones | None:
-    """The archive's best ``hand_on`` trees once its fittest completes :data:`STOP_COMPLETED`
-    of the common episodes or ``budget`` episodes are spent; None when a random tree of the
-    first ones completes an episode already (the main search then needs no stepping stones).
+class _Lineage:
+    """One archive and the random stream that breeds it: searches side by side share
+    nothing but their episodes."""
 
-    Episodes are played in batches by ``scorer_for(seed)``, a :func:`watched_scorer` of the
-    episodes of ``seed`` (perhaps on a run's workers): the offspring of a batch are bred
-    from the archive as it stood before it, so what is found does not depend on who plays."""
-    rng = RandomStream(mix64(seed ^ EPISODE_SALT))
-    common_seed, check_seed = streams(seed)
-    make_scorer = scorer_for or (lambda stream_seed: watched_scorer(task, faults, stream_seed))
-    common, check = make_scorer(common_seed), make_scorer(check_seed)
-    watched = len(task.vocabulary.conditions)
-    operators = Operators(pool_conditions, pool_actions, rng, control_probability=control_probability,
-                          condition_probability=condition_probability)
-    archive = Archive({})
-    tried: set[Tree] = set()
-    checked: set[Tree] = set()
-    spent = 0
+    def __init__(self, rng: RandomStream, operators: Operators, cap: int) -> None:
+        self.rng, self.operators = rng, operators
+        self.archive = Archive({}, cap)
+        self.tried: set[Tree] = set()
+        self.checked: set[Tree] = set()
+        self.barren = 0
 
-    def consider(trees: list[Tree]) -> list[Played]:
-        nonlocal spent
-        played = play_all(common, trees, watched)
-        spent += EPISODES * len(trees)
-        for each in played:
-            archive.offer(each)
-        return played
+    def first_trees(self, initial_length: int) -> list[Tree]:
+        rng, operators = self.rng, self.operators
+        first = sorted({operators.random_tree(1 + rng.below(max(1, 3 * initial_length))) for _ in range(FIRST_TREES)})
+        self.tried.update(first)
+        return first
 
-    first = sorted({operators.random_tree(1 + rng.below(max(1, 3 * initial_length))) for _ in range(FIRST_TREES)})
-    tried.update(first)
-    if any(played.completed for played in consider(first)):
-        return None
-    kinds = [kind for kind, _ in MUTATION_WEIGHTS]
-    weights = [weight for _, weight in MUTATION_WEIGHTS]
-    barren = 0
-    while spent < budget and barren < BARREN_BATCHES:
+    def offspring(self) -> list[Tree]:
+        """:data:`BATCH` children bred from the archive as it stands, less those tried before."""
+        rng, operators, archive = self.rng, self.operators, self.archive
+        kinds = [kind for kind, _ in MUTATION_WEIGHTS]
+        weights = [weight for _, weight in MUTATION_WEIGHTS]
         cells = sorted(archive.elites)
         offspring: list[Tree] = []
         for _ in range(BATCH):
@@ -348,22 +334,105 @@ def stepping_stones(
                 child = operators.mutate(parent, _weighted(rng, kinds, weights))
                 bred = [child] if child else []
             for child in bred:
-                if child not in tried:
-                    tried.add(child)
+                if child not in self.tried:
+                    self.tried.add(child)
                     offspring.append(child)
-        barren = 0 if offspring else barren + 1
-        consider(offspring)
-        fittest = archive.fittest()
-        tell(f"stepping stones: {len(archive.elites)} kinds of trees, {spent:,} episodes, "
-             f"the fittest completes {fittest.completed} of {EPISODES}")
-        if fittest.completed >= STOP_COMPLETED and fittest.tree not in checked:
-            checked.add(fittest.tree)
-            values, _records = check([fittest.tree] * CHECK_EPISODES, range(CHECK_EPISODES))
-            spent += CHECK_EPISODES
-            mean, margin = mean_and_margin(values)
-            if mean - margin > archive.fittest_completing_nothing():
-                break
-    return Stones(archive.best(hand_on), spent, len(archive.elites), archive.fittest().completed)
+        self.barren = 0 if offspring else self.barren + 1
+        return offspring
+
+
+def stepping_stones(
+    task: SimulatorTask,
+    faults: str,
+    pool_conditions: Sequence[str],
+    pool_actions: Sequence[str],
+    *,
+    seed: int,
+    budget: int,
+    hand_on: int,
+    initial_length: int,
+    archives: int = 1,
+    control_probability: float = 0.5,
+    condition_probability: float = 0.3,
+    scorer_for: Callable[[int], BatchScorer] | None = None,
+    tell: Callable[[str], None] = lambda text: None,
+) -> Stones | None:
+    """The best ``hand_on`` trees of the first archive whose fittest completes
+    :data:`STOP_COMPLETED` of the common episodes (and passes the check), or, once
+    ``budget`` episodes are spent, of the archive whose fittest completes most; None when
+    a random tree of the first ones completes an episode already (the main search then
+    needs no stepping stones).
+
+    ``archives`` searches run side by side, each from random trees of its own, breeding
+    from its own archive: how deep a search gets depends on its first few lucky trees
+    (on ``dishes``, one search reaches a tree completing 4 of 8 episodes by 100 000 and
+    no further in 250 000 where another of the same seed completes 8 of 8 by 30 000), so
+    two searches of half the budget each find the way more often than one.
+
+    Episodes are played in batches by ``scorer_for(seed)``, a :func:`watched_scorer` of the
+    episodes of ``seed`` (perhaps on a run's workers): the offspring of a batch are bred
+    from the archives as they stood before it, so what is found does not depend on who plays."""
+    common_seed, check_seed = streams(seed)
+    make_scorer = scorer_for or (lambda stream_seed: watched_scorer(task, faults, stream_seed))
+    common, check = make_scorer(common_seed), make_scorer(check_seed)
+    watched = len(task.vocabulary.conditions)
+    lineages = []
+    for index in range(archives):
+        rng = RandomStream(mix64(seed ^ EPISODE_SALT) if index == 0 else mix64(seed ^ EPISODE_SALT ^ mix64(index)))
+        operators = Operators(pool_conditions, pool_actions, rng, control_probability=control_probability,
+                              condition_probability=condition_probability)
+        lineages.append(_Lineage(rng, operators, CAP if index % 2 == 0 else WIDE_CAP))
+    spent = 0
+
+    def consider(batches: list[list[Tree]]) -> list[Played]:
+        """Every lineage's batch played in one call, each tree offered to its own archive."""
+        nonlocal spent
+        trees = [tree for batch in batches for tree in batch]
+        played = play_all(common, trees, watched)
+        spent += EPISODES * len(trees)
+        records = iter(played)
+        for lineage, batch in zip(lineages, batches, strict=True):
+            for _ in batch:
+                lineage.archive.offer(next(records))
+        return played
+
+    if any(played.completed for played in consider([lineage.first_trees(initial_length) for lineage in lineages])):
+        return None
+    def cells() -> int:
+        return sum(len(lineage.archive.elites) for lineage in lineages)
+
+    found: _Lineage | None = None
+    while found is None and spent < budget and any(lineage.barren < BARREN_BATCHES for lineage in lineages):
+        consider([lineage.offspring() if lineage.barren < BARREN_BATCHES else [] for lineage in lineages])
+        leader = max(lineages, key=lambda lineage: lineage.archive.fittest().completed)
+        tell(f"stepping stones: {cells()} kinds of trees, "
+             f"{spent:,} episodes, the fittest completes {leader.archive.fittest().completed} of {EPISODES}")
+        for lineage in lineages:
+            fittest = lineage.archive.fittest()
+            if fittest.completed >= STOP_COMPLETED and fittest.tree not in lineage.checked:
+                lineage.checked.add(fittest.tree)
+                values, _records = check([fittest.tree] * CHECK_EPISODES, range(CHECK_EPISODES))
+                spent += CHECK_EPISODES
+                mean, margin = mean_and_margin(values)
+                if mean - margin > lineage.archive.fittest_completing_nothing():
+                    found = lineage
+                    break
+    if found is not None:
+        return Stones(found.archive.best(hand_on), spent, cells(), found.archive.fittest().completed)
+    return Stones(_mixed([lineage.archive for lineage in lineages], hand_on), spent, cells(),
+                  max(lineage.archive.fittest().completed for lineage in lineages))
+
+
+def _mixed(archives: Sequence[Archive], count: int) -> list[Tree]:
+    """The best trees of every archive in turn, ``count`` in all: where no search found
+    the way, the main search starts from all the ways tried."""
+    ranked = [archive.best(count) for archive in archives]
+    mixed: list[Tree] = []
+    for turn in range(count):
+        for trees in ranked:
+            if turn < len(trees) and trees[turn] not in mixed and len(mixed) < count:
+                mixed.append(trees[turn])
+    return mixed
 
 
 def _weighted(rng: RandomStream, items: Sequence[str], weights: Sequence[float]) -> str:

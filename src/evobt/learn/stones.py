@@ -65,7 +65,8 @@ def with_stepping_stones(config: LearnConfig, quiet: bool) -> tuple[LearnConfig,
             run_scorer.workers.start()
         found = stepping_stones(
             task, config.faults, vocabulary.conditions, vocabulary.actions, seed=config.seed,
-            budget=config.stepping_stones, hand_on=config.population, initial_length=config.initial_length,
+            budget=config.stepping_stones, archives=config.stepping_stones_archives, hand_on=config.population,
+            initial_length=config.initial_length,
             control_probability=config.control_probability, condition_probability=config.condition_probability,
             scorer_for=scorer_for, tell=progress.stage,
         )
@@ -76,7 +77,8 @@ def with_stepping_stones(config: LearnConfig, quiet: bool) -> tuple[LearnConfig,
     if found is None:
         return config, None
     record = {"episodes": found.episodes, "kinds_of_trees": found.cells, "fittest_completes": found.completes,
-              "of_episodes": EPISODES, "trees": len(found.trees), "wall_s": round(time.monotonic() - started, 3),
+              "of_episodes": EPISODES, "archives": config.stepping_stones_archives, "trees": len(found.trees),
+              "wall_s": round(time.monotonic() - started, 3),
               "batches_on_workers": sum(scorer.sent_batches for scorer in sent)}
     if not quiet:
         print(f"random trees complete no episode; stepping stones: {found.cells} kinds of trees in "
