@@ -6,6 +6,9 @@ seconds, whether it stopped on a tree that completes the task, and the share of 
 episodes the best handed-on tree completes), and a plot of episodes against length.
 
     .venv/bin/python benchmarks/chain_limit.py --seeds 1,2 --out docs/images/chain-limit.png
+
+(or two processes, ``--steps 3,4,5,6 > a.jsonl`` and ``--steps 7,8,9 > b.jsonl``, then
+``--from-lines a.jsonl b.jsonl --out ...``)
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from pathlib import Path
 
 import matplotlib
 
@@ -25,6 +29,7 @@ from evobt.gp.stepping_stones import STOP_COMPLETED, stepping_stones  # noqa: E4
 from evobt.tasks.chores import AssemblyTask  # noqa: E402
 
 BUDGET = PRESETS["default"]["stepping_stones"]
+ARCHIVES = PRESETS["default"]["stepping_stones_archives"]
 FRESH = 200
 
 
@@ -33,7 +38,7 @@ def measure(steps: int, seed: int) -> dict[str, object]:
     vocabulary = task.vocabulary
     started = time.perf_counter()
     found = stepping_stones(task, "noisy", vocabulary.conditions, vocabulary.actions, seed=seed, budget=BUDGET,
-                            hand_on=30, initial_length=4)
+                            archives=ARCHIVES, hand_on=30, initial_length=4)
     wall_s = time.perf_counter() - started
     score = make_task_scorer(task, "noisy", 4242)
     best = max((sum(score([tree] * FRESH, range(FRESH))[1]) / FRESH for tree in found.trees), default=0.0) \
@@ -63,7 +68,13 @@ def main() -> None:
     parser.add_argument("--steps", default="3,4,5,6,7,8,9")
     parser.add_argument("--seeds", default="1,2")
     parser.add_argument("--out", default="chain-limit.png")
+    parser.add_argument("--from-lines", nargs="+", metavar="FILE",
+                        help="plot the JSON lines of earlier measurements (say, of two processes) instead")
     args = parser.parse_args()
+    if args.from_lines:
+        lines = [line for name in args.from_lines for line in Path(name).read_text().splitlines()]
+        plot([json.loads(line) for line in lines if line.strip()], args.out)
+        return
     rows = []
     for steps in map(int, args.steps.split(",")):
         for seed in map(int, args.seeds.split(",")):

@@ -111,7 +111,7 @@ def test_two_searches_side_by_side_find_a_completing_tree_and_repeat() -> None:
     found = [stepping_stones(task, "noisy", vocabulary.conditions, vocabulary.actions, seed=3, budget=200_000,
                              hand_on=10, initial_length=4, archives=2) for _ in range(2)]
     assert found[0] is not None and found[0] == found[1]
-    assert found[0].completes >= STOP_COMPLETED and found[0].episodes < 200_000
+    assert found[0].completes >= STOP_COMPLETED and found[0].episodes < 200_000 and found[0].found_by in (0, 1)
     single = stepping_stones(task, "noisy", vocabulary.conditions, vocabulary.actions, seed=3, budget=200_000,
                              hand_on=10, initial_length=4)
     assert single is not None and found[0].cells > single.cells  # two archives held
@@ -156,6 +156,7 @@ def test_a_default_run_starts_from_stepping_stones_and_records_them(tmp_path: Pa
     meta = json.loads((tmp_path / "run" / "meta.json").read_text())
     stones = meta["stepping_stones"]
     assert stones["fittest_completes"] >= STOP_COMPLETED and stones["episodes"] > 0
+    assert stones["archives"] == 2 and stones["found_by"] in (0, 1)  # a search passed the stopping rule
     assert meta["wall_s"] >= stones["wall_s"] > 0  # the run's wall time counts its stepping stones
     recorded = load_config_file(tmp_path / "run" / "config.toml")
     assert len(recorded["initial_trees"]) == stones["trees"]

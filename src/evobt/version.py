@@ -1,3 +1,3 @@
 """The version of evobt, at the bottom of the layers so that every part can record it."""
 
-__version__ = "0.14.0"
+__version__ = "0.15.0"

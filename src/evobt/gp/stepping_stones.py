@@ -292,6 +292,8 @@ class Stones:
     """Cells of every archive."""
     completes: int
     """Episodes of :data:`EPISODES` the fittest tree of the archive handed on completes."""
+    found_by: int | None = None
+    """The search whose fittest tree passed the stopping rule (0: the first), or None."""
 
 
 def streams(seed: int) -> tuple[int, int]:
@@ -418,7 +420,8 @@ def stepping_stones(
                     found = lineage
                     break
     if found is not None:
-        return Stones(found.archive.best(hand_on), spent, cells(), found.archive.fittest().completed)
+        return Stones(found.archive.best(hand_on), spent, cells(), found.archive.fittest().completed,
+                      lineages.index(found))
     return Stones(_mixed([lineage.archive for lineage in lineages], hand_on), spent, cells(),
                   max(lineage.archive.fittest().completed for lineage in lineages))
 
