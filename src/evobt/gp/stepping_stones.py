@@ -10,14 +10,15 @@ This search keeps instead the trees that make something new happen in the world,
 novelty search (Lehman and Stanley, 2011) and MAP-Elites (Mouret and Clune, 2015) do. A
 tree is played on a few common episodes with every condition of the vocabulary watched
 after each action's tick; what it did is how often each condition turned true (bucketed:
-0, 1, 2-3, 4-7, 8 or more times). Trees that did the same share a *cell* of an archive,
-which keeps the fittest of them. Parents are drawn from the cells evenly, so a tree that
-grasped a dish, the first of its kind, breeds as much as the best tree so far, and its
-offspring go on to rinse it. The search stops once its fittest tree completes three
-quarters of its episodes (or its budget is spent): from there the task's own fitness, which pays for
-completing, shows the way; a tree that completes only now and then, but is less fit than
-one that does nothing, would be lost at once. It hands the archive's best trees to the main search as its first
-generation (:func:`stepping_stones`).
+0, 1, 2-3, 4-7, 8 or more times; a second archive, searched side by side, buckets up to
+64). Trees that did the same share a *cell* of an archive, which keeps the fittest of
+them. Parents are drawn from the cells evenly, so a tree that grasped a dish, the first
+of its kind, breeds as much as the best tree so far, and its offspring go on to rinse it.
+The search stops once its fittest tree completes three quarters of its episodes (or its
+budget is spent): from there the task's own fitness, which pays for completing, shows the
+way; a tree that completes only now and then, but is less fit than one that does
+nothing, would be lost at once. It hands the archive's best trees to the main search as
+its first generation (:func:`stepping_stones`).
 
 It needs a task that plays its own episodes (:class:`~evobt.tasks.base.SimulatorTask`),
 whose conditions can be asked at any moment.
@@ -291,7 +292,8 @@ class Stones:
     cells: int
     """Cells of every archive."""
     completes: int
-    """Episodes of :data:`EPISODES` the fittest tree of the archive handed on completes."""
+    """Episodes of :data:`EPISODES` the fittest tree of the archive handed on completes
+    (the most of any, where none found the way)."""
     found_by: int | None = None
     """The search whose fittest tree passed the stopping rule (0: the first), or None."""
 
@@ -361,15 +363,17 @@ def stepping_stones(
 ) -> Stones | None:
     """The best ``hand_on`` trees of the first archive whose fittest completes
     :data:`STOP_COMPLETED` of the common episodes (and passes the check), or, once
-    ``budget`` episodes are spent, of the archive whose fittest completes most; None when
-    a random tree of the first ones completes an episode already (the main search then
-    needs no stepping stones).
+    ``budget`` episodes are spent, the best of every archive in turn; None when a random
+    tree of the first ones completes an episode already (the main search then needs no
+    stepping stones).
 
     ``archives`` searches run side by side, each from random trees of its own, breeding
-    from its own archive: how deep a search gets depends on its first few lucky trees
-    (on ``dishes``, one search reaches a tree completing 4 of 8 episodes by 100 000 and
-    no further in 250 000 where another of the same seed completes 8 of 8 by 30 000), so
-    two searches of half the budget each find the way more often than one.
+    from its own archive, every second one with cells bucketed up to :data:`WIDE_CAP`.
+    How deep a search gets depends on its first lucky trees and on its view of what a
+    tree did: on ``dishes`` seed 5 the first search completes 4 of 8 episodes from 98 000
+    episodes to 250 000, and the wide view, which tells a tree that loads one dish an
+    episode from one that loads three, finds the way there while missing it on seeds
+    where the first finds it. The first search is the one-archive search, draw for draw.
 
     Episodes are played in batches by ``scorer_for(seed)``, a :func:`watched_scorer` of the
     episodes of ``seed`` (perhaps on a run's workers): the offspring of a batch are bred
