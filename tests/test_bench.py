@@ -45,6 +45,8 @@ def test_quick_bench_prints_the_table_and_writes_the_results_file(
     assert "8 random valid trees" in text
     fitted = text[text.index("## A fitted model's episodes"):]
     assert "| compiled loop |" in fitted and "| Python behaviors |" in fitted and "1.0x" in fitted
+    stones = text[text.index("## Stepping stones' watched episodes"):]
+    assert "| watched: a look after each act |" in stones and "| watched: every action wrapped |" in stones
     mujoco_row = next(line for line in text.splitlines() if line.startswith("| `evobt evaluate --task mujoco` process"))
     assert "Fig. 1, 1 episodes" in mujoco_row
     if importlib.util.find_spec("mujoco") is not None:

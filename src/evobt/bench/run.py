@@ -10,6 +10,7 @@ from evobt.bench.fitted import fitted_section
 from evobt.bench.mujoco import mujoco_installed, mujoco_timing, robosuite_installed
 from evobt.bench.python_engine import EngineRow, measure_python_engine
 from evobt.bench.sections import Section
+from evobt.bench.stones import stones_section
 from evobt.bench.trees import STANDARD_COUNT, STANDARD_SEED, standard_trees
 from evobt.bench.workers import worker_section
 from evobt.tasks.pickplace.settings import PickPlaceSettings
@@ -39,6 +40,8 @@ class Plan:
     """A robosuite episode of Fig. 1 is about a minute: two, once."""
     fitted_episodes: int = 20
     """Episodes per standard tree of a fitted model, on each path."""
+    stones_episodes: int = 20
+    """Episodes per tree of the stepping stones' watched episodes, on each path."""
 
     @classmethod
     def quick(cls, trees: int = 200, generations: int = 300) -> Plan:
@@ -56,6 +59,7 @@ class Plan:
             robosuite_episodes=0,
             python_engine_episodes=400,
             fitted_episodes=2,
+            stones_episodes=2,
         )
 
 
@@ -131,6 +135,9 @@ def run_benchmark(plan: Plan, progress: Callable[[str], None] = lambda _: None) 
     if plan.fitted_episodes:
         progress("a fitted model's episodes")
         results.sections.append(fitted_section(trees, plan.fitted_episodes, plan.repeats))
+    if plan.stones_episodes:
+        progress("stepping stones' watched episodes")
+        results.sections.append(stones_section(plan.stones_episodes, plan.repeats))
     if plan.worker_budget:
         progress("whole runs of Python tasks on 1 and 2 workers and on Ray")
         results.sections.append(worker_section(plan.worker_budget))

@@ -158,10 +158,13 @@ COUNT_BITS = 4
 as summing the counts would."""
 
 
-def watched_episode(task: SimulatorTask, faults: str, tree: Tree, stream: RandomStream) -> tuple[float, int]:
+def watched_episode(task: SimulatorTask, faults: str, tree: Tree, stream: RandomStream,
+                    *, every_tick: bool = False) -> tuple[float, int]:
     """One episode of ``tree``, played as scoring plays it with the conditions watched: its
     fitness, and a record (bit 0: completed; then each condition's rises and falls, capped
-    at 8, :data:`COUNT_BITS` bits each) small enough to come back from a worker."""
+    at 8, :data:`COUNT_BITS` bits each) small enough to come back from a worker.
+    ``every_tick``: every action wrapped, looking after each tick that ends it (the slower
+    definition :func:`watch_action` keeps to; ``evobt bench`` times both)."""
     conditions = task.vocabulary.conditions
     flat = flat_tree(tree)
     if flat is None:
@@ -171,7 +174,9 @@ def watched_episode(task: SimulatorTask, faults: str, tree: Tree, stream: Random
     behaviors: list[Any] = []
     for token in flat.leaves:
         behavior = task.make_behavior(token, world)
-        behaviors.append(behavior if token in conditions else watch_action(behavior, watcher))
+        if token not in conditions:
+            behavior = _Watched(behavior, watcher) if every_tick else watch_action(behavior, watcher)
+        behaviors.append(behavior)
     ticks = flat.play(behaviors, task.limits)
     outcome = task.outcome(world, tree, ticks)
     record = bool(outcome.completed)
