@@ -3,7 +3,6 @@ and how a run starts from them where random trees complete nothing."""
 
 from __future__ import annotations
 
-import copy
 import json
 import math
 from pathlib import Path
@@ -35,6 +34,7 @@ from evobt.gp.stepping_stones import (
     play_watched,
     stepping_stones,
     watch_action,
+    watched_episode,
     watched_scorer,
 )
 from evobt.learn import learn
@@ -208,22 +208,15 @@ class _Forwarding:
                                              (AssemblyTask(4), AssemblyTask(4).solved_tree)],
                          ids=["dishes", "restock", "assembly-4"])
 def test_looking_only_after_an_action_acts_sees_what_looking_after_every_tick_sees(task: Any, solved: str) -> None:
-    forwarded = copy.copy(task)
-
-    def make_behavior(token: str, world: Any) -> Behavior:
-        behavior = task.make_behavior(token, world)
-        return behavior if token in task.vocabulary.conditions else _Forwarding(behavior)
-
-    forwarded.make_behavior = make_behavior
     vocabulary = task.vocabulary
     operators = Operators(vocabulary.conditions, vocabulary.actions, RandomStream(11))
     trees = [operators.random_tree(1 + size % 30) for size in range(300)]
     trees.append(read_tree(solved, vocabulary))
     episodes = [tree_index % 7 for tree_index in range(len(trees))]
-    quick = watched_scorer(task, "noisy", 9)(trees, episodes)
-    wrapped = watched_scorer(forwarded, "noisy", 9)(trees, episodes)
+    quick, wrapped = ([watched_episode(task, "noisy", tree, RandomStream.for_episode(9, episode), every_tick=every)
+                       for tree, episode in zip(trees, episodes, strict=True)] for every in (False, True))
     assert quick == wrapped
-    assert len(set(quick[1])) > 10  # the trees did many different things
+    assert len({record for _, record in quick}) > 10  # the trees did many different things
     assert isinstance(watch_action(CheckedAction(bool, bool, bool), _Watcher([])), CheckedAction)
     assert isinstance(watch_action(_Forwarding(Condition(bool)), _Watcher([])), _Watched)
 

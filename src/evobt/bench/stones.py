@@ -30,6 +30,7 @@ def stones_section(episodes: int, repeats: int) -> Section:
     trees = [read_tree(SOLVED_TREE, vocabulary), *randoms]
     requests = [(tree, k) for tree in trees for k in range(episodes)]
     scorer = make_task_scorer(task, "noisy", SEED)
+    scored_trees, scored_episodes = [tree for tree, _ in requests], [k for _, k in requests]
 
     def watched(every_tick: bool) -> list[tuple[float, int]]:
         return [watched_episode(task, "noisy", tree, RandomStream.for_episode(SEED, k), every_tick=every_tick)
@@ -38,7 +39,7 @@ def stones_section(episodes: int, repeats: int) -> Section:
     if watched(True) != watched(False):
         raise EvobtError("the two ways of watching an episode disagree")
     seconds = {
-        "scored, not watched": median_time(lambda: scorer([t for t, _ in requests], [k for _, k in requests]), repeats),
+        "scored, not watched": median_time(lambda: scorer(scored_trees, scored_episodes), repeats),
         "watched: a look after each act": median_time(lambda: watched(False), repeats),
         "watched: every action wrapped": median_time(lambda: watched(True), repeats),
     }

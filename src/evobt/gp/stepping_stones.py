@@ -329,8 +329,6 @@ class _Lineage:
     def offspring(self) -> list[Tree]:
         """:data:`BATCH` children bred from the archive as it stands, less those tried before."""
         rng, operators, archive = self.rng, self.operators, self.archive
-        kinds = [kind for kind, _ in MUTATION_WEIGHTS]
-        weights = [weight for _, weight in MUTATION_WEIGHTS]
         cells = sorted(archive.elites)
         offspring: list[Tree] = []
         for _ in range(BATCH):
@@ -340,7 +338,7 @@ class _Lineage:
                 children = operators.crossover(parent, other)
                 bred = list(children) if children else []
             else:
-                child = operators.mutate(parent, _weighted(rng, kinds, weights))
+                child = operators.mutate(parent, _weighted(rng, MUTATION_WEIGHTS))
                 bred = [child] if child else []
             for child in bred:
                 if child not in self.tried:
@@ -447,10 +445,11 @@ def _mixed(archives: Sequence[Archive], count: int) -> list[Tree]:
     return mixed
 
 
-def _weighted(rng: RandomStream, items: Sequence[str], weights: Sequence[float]) -> str:
-    point = rng.random() * sum(weights)
-    for item, weight in zip(items, weights, strict=True):
+def _weighted(rng: RandomStream, choices: Sequence[tuple[str, float]]) -> str:
+    """One of ``choices``' items, drawn by its weight."""
+    point = rng.random() * sum(weight for _, weight in choices)
+    for item, weight in choices:
         point -= weight
         if point < 0:
             return item
-    return items[-1]
+    return choices[-1][0]

@@ -78,8 +78,7 @@ def with_stepping_stones(config: LearnConfig, quiet: bool) -> tuple[LearnConfig,
         return config, None
     record = {"episodes": found.episodes, "kinds_of_trees": found.cells, "fittest_completes": found.completes,
               "of_episodes": EPISODES, "archives": config.stepping_stones_archives, "found_by": found.found_by,
-              "trees": len(found.trees),
-              "wall_s": round(time.monotonic() - started, 3),
+              "trees": len(found.trees), "wall_s": round(time.monotonic() - started, 3),
               "batches_on_workers": sum(scorer.sent_batches for scorer in sent)}
     if not quiet:
         print(f"random trees complete no episode; stepping stones: {found.cells} kinds of trees in "
